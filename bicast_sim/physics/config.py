@@ -1,0 +1,199 @@
+"""Validated, frozen configuration of the physical platform (mm-g-s units unless named otherwise).
+
+Geometry in z (the microscope looks down the −z axis): the robot's axis sits at z = 0 when it rides
+the **underside of the closed lid**, the tips hover above the lid. The large vertical magnetic
+attraction then presses the robot against the lid instead of lifting it off the floor (Earnshaw: an
+in-plane trap pulls vertically; see PHYSICS_NOTES.md). Channel floor below, walls between.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+from bicast_sim.physics.magnetics import ROBOT_MAGNET, TIP_MAGNET, CylinderMagnet
+
+
+def _check_positive(obj: object, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+            raise ValueError(f"{type(obj).__name__}.{name} must be a finite number > 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """The 4 mm millirobot: an SLA-resin rod with two Ø1 × 1 mm NdFeB magnets flush with its ends,
+    magnetised along the rod and anti-parallel (both north poles pointing outwards)."""
+
+    length_mm: float = 4.0
+    # Outer diameter of the resin body that encloses the Ø1 mm magnets. With 1.2 mm the robot weighs
+    # 14.7 mg (magnets 11.8 mg), matching the notes' 14.8 mg.
+    diameter_mm: float = 1.2
+    magnet: CylinderMagnet = ROBOT_MAGNET
+    magnet_density_g_mm3: float = 7.5e-3  # sintered NdFeB
+    body_density_g_mm3: float = 1.15e-3  # cured SLA resin
+
+    def __post_init__(self) -> None:
+        _check_positive(self, "length_mm", "diameter_mm", "magnet_density_g_mm3", "body_density_g_mm3")
+        if self.magnet.length_mm * 2 > self.length_mm or self.magnet.diameter_mm > self.diameter_mm:
+            raise ValueError("RobotConfig: the two magnets must fit inside the robot body")
+
+    @property
+    def radius_mm(self) -> float:
+        return 0.5 * self.diameter_mm
+
+    @property
+    def magnet_offset_mm(self) -> float:
+        """Magnet centres sit at ± this distance from the robot centre along its axis."""
+        return 0.5 * (self.length_mm - self.magnet.length_mm)
+
+    @property
+    def capsule_half_length_mm(self) -> float:
+        """Half-length of the cylindrical part of the collision capsule (total length = length_mm)."""
+        return 0.5 * self.length_mm - self.radius_mm
+
+    @property
+    def volume_mm3(self) -> float:
+        r, h = self.radius_mm, 2 * self.capsule_half_length_mm
+        return math.pi * r**2 * h + 4.0 / 3.0 * math.pi * r**3
+
+    @property
+    def magnet_volume_mm3(self) -> float:
+        return math.pi * (0.5 * self.magnet.diameter_mm) ** 2 * self.magnet.length_mm
+
+    @property
+    def mass_g(self) -> float:
+        excess = self.magnet_density_g_mm3 - self.body_density_g_mm3
+        return self.volume_mm3 * self.body_density_g_mm3 + 2 * self.magnet_volume_mm3 * excess
+
+
+@dataclass(frozen=True)
+class OilConfig:
+    """Silicone oil, 1000 cSt. MuJoCo's ``viscosity`` is the dynamic viscosity: 0.98 Pa·s."""
+
+    density_g_mm3: float = 9.8e-4
+    viscosity_g_mm_s: float = 0.98
+
+    def __post_init__(self) -> None:
+        _check_positive(self, "density_g_mm3", "viscosity_g_mm_s")
+
+
+@dataclass(frozen=True)
+class ChannelConfig:
+    """Cross-section of the phantom: floor, side walls, closed lid (heights in mm)."""
+
+    depth_mm: float = 1.5  # floor to lid underside
+    lid_thickness_mm: float = 1.0
+    wall_thickness_mm: float = 1.0  # of each convex side-wall box, outward from the lumen edge
+    margin_mm: float = 3.0  # lid/floor overhang beyond the lumen
+
+    def __post_init__(self) -> None:
+        _check_positive(self, "depth_mm", "lid_thickness_mm", "wall_thickness_mm", "margin_mm")
+
+
+@dataclass(frozen=True)
+class TipGeometry:
+    """Where each tip magnet sits relative to the robot magnet it drives, in the trap pose.
+
+    Vertical tip magnets, north pole up, centred ``height_mm`` above the robot axis and
+    ``axial_offset_mm`` beyond their robot magnet along the robot axis. With vertical magnets the
+    field is the same at every heading. PHYSICS_NOTES: usable axial offset 0.5-2.0 mm (≥ 2.5 mm the
+    axial trap goes soft, ≈ 0 the net force reverses); the lid between tips and robot must be
+    ≤ ~1.2 mm thick at a 3 mm height. tests/physics/test_trap.py re-measures the trap.
+    """
+
+    height_mm: float = 3.0
+    axial_offset_mm: float = 1.0
+    north_up: bool = True
+
+    def __post_init__(self) -> None:
+        _check_positive(self, "height_mm", "axial_offset_mm")
+
+
+@dataclass(frozen=True)
+class ManipulatorConfig:
+    """One micromanipulator (uMp-4 like): X, Y, Z stages and a D axis along an inclined shaft.
+
+    Joint coordinates are measured from the centre of travel, so each lies in ±travel/2. The end
+    effector holds its magnet vertical; the shaft leaves it upwards, inclined ``shaft_angle_deg`` from
+    the horizontal, towards the side the manipulator is mounted on.
+    """
+
+    travel_mm: float = 20.0
+    # Per-axis speed limit. An assumption (the paper gives none); the planner of the notes used ≤ 2 mm/s.
+    speed_limit_mm_s: float = 5.0
+    shaft_angle_deg: float = 45.0
+    shaft_length_mm: float = 30.0  # visual length of the shaft above the magnet
+    shaft_diameter_mm: float = 1.5
+    # The tip's magnet never goes lower than this above the lid's top face.
+    lid_clearance_mm: float = 0.2
+
+    def __post_init__(self) -> None:
+        _check_positive(self, "travel_mm", "speed_limit_mm_s", "shaft_length_mm", "shaft_diameter_mm")
+        if not 0.0 < self.shaft_angle_deg <= 90.0:
+            raise ValueError(f"ManipulatorConfig.shaft_angle_deg must be in (0, 90], got {self.shaft_angle_deg}")
+        if self.lid_clearance_mm < 0:
+            raise ValueError("ManipulatorConfig.lid_clearance_mm must be ≥ 0")
+
+
+@dataclass(frozen=True)
+class ContactConfig:
+    """Contact parameters stiff enough for magnetic loads of ~10 mN.
+
+    MuJoCo's default solref 0.02 lets 1 mN push 1.4 mm into a wall; a time constant of two timesteps,
+    critically damped, with a 1e-5 mm wide impedance ramp keeps penetration to a few µm.
+    """
+
+    friction: float = 0.2  # resin on resin, lubricated by the oil (µ ≤ 0.3 keeps the trap, notes)
+    timeconst_steps: float = 2.0
+    dampratio: float = 1.0
+    solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 1e-5, 0.5, 2.0)
+
+    def __post_init__(self) -> None:
+        _check_positive(self, "friction", "dampratio")
+        if self.timeconst_steps < 2.0:
+            raise ValueError("ContactConfig.timeconst_steps must be ≥ 2 (MuJoCo's stability limit)")
+
+
+@dataclass(frozen=True)
+class TwinConfig:
+    """Everything the model builder needs besides the phantom."""
+
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    oil: OilConfig = field(default_factory=OilConfig)
+    channel: ChannelConfig = field(default_factory=ChannelConfig)
+    tips: TipGeometry = field(default_factory=TipGeometry)
+    tip_magnet: CylinderMagnet = TIP_MAGNET
+    manipulator: ManipulatorConfig = field(default_factory=ManipulatorConfig)
+    contact: ContactConfig = field(default_factory=ContactConfig)
+    # Physics timesteps (s). Planar: the magnetic trap (k ≈ 14 N/m against drag 0.02 N·s/m) limits
+    # explicit magnetics to dt ≲ 2.8 ms; 1 ms leaves margin. The 6-DOF model tilts and needs 0.1 ms.
+    planar_timestep_s: float = 1e-3
+    free_timestep_s: float = 1e-4
+
+    def __post_init__(self) -> None:
+        _check_positive(self, "planar_timestep_s", "free_timestep_s")
+        for f in fields(self):
+            if f.name.endswith("timestep_s") and getattr(self, f.name) > 4e-3:
+                raise ValueError(f"TwinConfig.{f.name} > 4 ms is unstable with the magnetic trap")
+        tip_bottom = self.tips.height_mm - 0.5 * self.tip_magnet.length_mm
+        if tip_bottom < self.lid_top_mm + self.manipulator.lid_clearance_mm:
+            raise ValueError(
+                f"TwinConfig: tip magnet bottom at {tip_bottom:.2f} mm would hit the lid (top at "
+                f"{self.lid_top_mm:.2f} mm + {self.manipulator.lid_clearance_mm} mm clearance); "
+                "raise tips.height_mm or thin the lid"
+            )
+
+    # Heights (mm) derived from the cross-section: robot axis at z = 0 against the lid.
+    @property
+    def lid_bottom_mm(self) -> float:
+        return self.robot.radius_mm
+
+    @property
+    def lid_top_mm(self) -> float:
+        return self.lid_bottom_mm + self.channel.lid_thickness_mm
+
+    @property
+    def floor_top_mm(self) -> float:
+        return self.lid_bottom_mm - self.channel.depth_mm

@@ -1,0 +1,324 @@
+"""The physics twin at run time: step the platform, apply the magnetic wrench, watch for trouble.
+
+``Twin`` owns one MuJoCo model and data. Commands are the manipulators' joint velocities (mm/s, held
+for one control interval); the tips move smoothly within it, one mocap update per physics step.
+
+The magnetic wrench has one entry point, ``magnetics.wrench_on_magnets``. It is applied either by
+the compiled engine plugin (``bicast.magnets``, fast, allows threaded rollouts) or from Python
+(the reference, about 10× slower); ``magnetics="auto"`` takes the plugin when it can be built.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from bicast_sim.physics import magnetics, units
+from bicast_sim.physics.config import TwinConfig
+from bicast_sim.physics.manipulator import CommandReport, Manipulators
+from bicast_sim.physics.model import (
+    ROBOT_MAGNET_SITES,
+    TIP_BODIES,
+    TIP_SITES,
+    build_spec,
+    robot_physics,
+    tip_home_positions,
+)
+
+log = logging.getLogger(__name__)
+
+MAGNETICS_MODES = ("auto", "plugin", "python")
+# The robot counts as off the lid when its top is this far below the lid's underside (mm).
+OFF_LID_GAP_MM = 0.05
+
+
+class PhysicsError(RuntimeError):
+    """The simulation produced a non-finite state or MuJoCo raised a warning."""
+
+
+@dataclass(frozen=True)
+class MagneticReport:
+    """The magnetic wrench on the robot, in model units (µN, µN·mm), world frame.
+
+    ``torque_uNmm`` is about the robot centre. ``pitch_torque_uNmm`` is the component about the
+    robot's horizontal lateral axis (nose up positive), which the planar model cannot act on.
+    """
+
+    force_uN: np.ndarray
+    torque_uNmm: np.ndarray
+    magnet_force_uN: np.ndarray  # (2, 3) head, tail
+    pitch_torque_uNmm: float
+
+    @property
+    def vertical_force_uN(self) -> float:
+        """Upward pull of the tips on the robot (presses it onto the lid when positive)."""
+        return float(self.force_uN[2])
+
+    @property
+    def lateral_force_uN(self) -> float:
+        return float(np.hypot(self.force_uN[0], self.force_uN[1]))
+
+
+class Twin:
+    """One simulated platform: phantom, robot, two manipulators with tip magnets."""
+
+    def __init__(self, phantom, config: TwinConfig | None = None, kind: str = "planar", magnetics_mode: str = "auto"):
+        if magnetics_mode not in MAGNETICS_MODES:
+            raise ValueError(f"unknown magnetics mode {magnetics_mode!r}; expected one of {MAGNETICS_MODES}")
+        self.phantom = phantom
+        self.config = config or TwinConfig()
+        self.kind = kind
+        self.magnetics_mode = self._resolve_magnetics(magnetics_mode)
+        spec = build_spec(phantom, self.config, kind, magnet_plugin=self.magnetics_mode == "plugin")
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        self.physical = robot_physics(self.config)
+        self._ids()
+        min_tip_z = self.config.lid_top_mm + self.config.manipulator.lid_clearance_mm + 0.5 * self.config.tip_magnet.length_mm
+        self.manipulators = Manipulators(self.config.manipulator, tip_home_positions(phantom, self.config), min_tip_z)
+        self._warnings_seen = np.zeros(len(self.data.warning), dtype=int)
+        self.reset()
+
+    # ----------------------------------------------------------------------------- construction
+    @staticmethod
+    def _resolve_magnetics(mode: str) -> str:
+        if mode == "python":
+            return mode
+        from bicast_sim.physics import plugin
+
+        try:
+            plugin.ensure_magnet_plugin()
+            return "plugin"
+        except plugin.MagnetPluginUnavailable as exc:
+            if mode == "plugin":
+                raise
+            log.warning("magnet plugin unavailable, using the Python reference (slower): %s", exc)
+            return "python"
+
+    def _ids(self) -> None:
+        m = self.model
+        name2id = mujoco.mj_name2id
+        self.robot_body = name2id(m, mujoco.mjtObj.mjOBJ_BODY, "robot")
+        self.robot_geom = name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "robot_body")
+        self.lid_geom = name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "lid")
+        self.floor_geom = name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+        self.tip_geoms = np.array([name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{b}_geom") for b in TIP_BODIES])
+        walls = [i for i in range(m.ngeom) if (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i) or "").startswith("wall_")]
+        self.wall_geom_range = (min(walls), max(walls))
+        self.tip_mocap = np.array([m.body_mocapid[name2id(m, mujoco.mjtObj.mjOBJ_BODY, b)] for b in TIP_BODIES])
+        self.tip_sites = np.array([name2id(m, mujoco.mjtObj.mjOBJ_SITE, s) for s in TIP_SITES])
+        self.magnet_sites = np.array([name2id(m, mujoco.mjtObj.mjOBJ_SITE, s) for s in ROBOT_MAGNET_SITES])
+        self.qpos_adr = {
+            j: m.jnt_qposadr[name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"robot_{j}")]
+            for j in ("x", "y", "z", "yaw" if self.kind == "planar" else "ball")
+        }
+
+    # ----------------------------------------------------------------------------- state
+    @property
+    def time_s(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def timestep_s(self) -> float:
+        return float(self.model.opt.timestep)
+
+    def trap_tip_positions(self, pose) -> np.ndarray:
+        """Tip centres (2, 3) mm that hold the robot at ``pose`` (x, y, yaw): left arm over the tail,
+        right arm over the head, each ``axial_offset_mm`` beyond its magnet, ``height_mm`` up."""
+        x, y, yaw = (float(v) for v in pose)
+        axis = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+        reach = self.config.robot.magnet_offset_mm + self.config.tips.axial_offset_mm
+        centre = np.array([x, y, self.config.tips.height_mm])
+        return np.stack([centre - reach * axis, centre + reach * axis])
+
+    def start_pose(self, target: str | None = None) -> np.ndarray:
+        """Robot pose at the start of the route to ``target`` (default: the phantom's first target):
+        on the centerline, its tail 0.5 mm inside the entrance, heading along the route."""
+        label = target or next(iter(self.phantom.spec.targets))
+        route = self.phantom.route(label)
+        s = 0.5 * self.config.robot.length_mm + 0.5
+        p, t = route.point_at(s), route.tangent_at(s)
+        return np.array([p[0], p[1], math.atan2(t[1], t[0])])
+
+    def reset(self, pose=None, tips_mm: np.ndarray | None = None) -> None:
+        """Robot at ``pose`` (x mm, y mm, yaw rad; default ``start_pose()``) against the lid, at
+        rest; tips in the trap pose over it unless ``tips_mm`` (2, 3) is given."""
+        pose = self.start_pose() if pose is None else np.asarray(pose, dtype=float)
+        if pose.shape != (3,) or not np.all(np.isfinite(pose)):
+            raise ValueError(f"robot pose must be three finite numbers (x mm, y mm, yaw rad), got {pose}")
+        mujoco.mj_resetData(self.model, self.data)
+        self.set_robot_pose(pose)
+        tips = self.trap_tip_positions(pose) if tips_mm is None else np.asarray(tips_mm, dtype=float)
+        self.manipulators.q_mm = self.manipulators.joints_for_tips(tips)
+        self.data.mocap_pos[self.tip_mocap] = self.manipulators.tip_positions()
+        mujoco.mj_forward(self.model, self.data)
+        self._warnings_seen[:] = [w.number for w in self.data.warning]
+
+    def set_robot_pose(self, pose) -> None:
+        x, y, yaw = (float(v) for v in pose)
+        q, a = self.data.qpos, self.qpos_adr
+        q[a["x"]], q[a["y"]], q[a["z"]] = x, y, 0.0
+        if self.kind == "planar":
+            q[a["yaw"]] = yaw
+        else:
+            q[a["ball"] : a["ball"] + 4] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+        self.data.qvel[:] = 0.0
+
+    def robot_pose(self) -> np.ndarray:
+        """(x mm, y mm, yaw rad) of the robot centre and its head direction, from the current qpos."""
+        q, a = self.data.qpos, self.qpos_adr
+        if self.kind == "planar":
+            yaw = q[a["yaw"]]
+        else:
+            head = self.robot_axis()
+            yaw = math.atan2(head[1], head[0])
+        return np.array([q[a["x"]], q[a["y"]], yaw])
+
+    def robot_axis(self) -> np.ndarray:
+        """Unit vector (3,) from tail to head in the world frame."""
+        q, a = self.data.qpos, self.qpos_adr
+        if self.kind == "planar":
+            yaw = q[a["yaw"]]
+            return np.array([math.cos(yaw), math.sin(yaw), 0.0])
+        mat = np.zeros(9)
+        mujoco.mju_quat2Mat(mat, q[a["ball"] : a["ball"] + 4])
+        return mat.reshape(3, 3)[:, 0].copy()
+
+    def robot_height_mm(self) -> float:
+        return float(self.data.qpos[self.qpos_adr["z"]])
+
+    def robot_tilt_deg(self) -> float:
+        """Angle of the robot axis out of the horizontal plane (0 in the planar model)."""
+        return math.degrees(math.asin(max(-1.0, min(1.0, self.robot_axis()[2]))))
+
+    def tips_mm(self) -> np.ndarray:
+        return self.manipulators.tip_positions().copy()
+
+    # ----------------------------------------------------------------------------- stepping
+    def step(self, tip_velocity_mm_s: np.ndarray, duration_s: float) -> CommandReport:
+        """Move the manipulators at joint velocity (2, 4) mm/s for ``duration_s`` of simulated time."""
+        n = int(round(duration_s / self.timestep_s))
+        if n < 1 or abs(n * self.timestep_s - duration_s) > 1e-9:
+            raise ValueError(f"duration {duration_s} s must be a positive multiple of the timestep {self.timestep_s} s")
+        start = self.manipulators.tip_positions()
+        report = self.manipulators.apply_velocity(tip_velocity_mm_s, duration_s)
+        end = self.manipulators.tip_positions()
+        self.advance(start, end, n)
+        return report
+
+    def hold(self, duration_s: float) -> None:
+        """Keep the tips still for ``duration_s``."""
+        self.step(np.zeros((2, 4)), duration_s)
+
+    def advance(self, tips_from_mm: np.ndarray, tips_to_mm: np.ndarray, n_steps: int) -> None:
+        """Integrate ``n_steps`` physics steps while the tips move linearly between two positions."""
+        m, d = self.model, self.data
+        mocap = self.tip_mocap
+        delta = (np.asarray(tips_to_mm) - np.asarray(tips_from_mm)) / n_steps
+        python_magnetics = self.magnetics_mode == "python"
+        for k in range(1, n_steps + 1):
+            d.mocap_pos[mocap] = tips_from_mm + k * delta
+            if python_magnetics:
+                mujoco.mj_step1(m, d)
+                self._apply_python_wrench()
+                mujoco.mj_step2(m, d)
+            else:
+                mujoco.mj_step(m, d)
+        self._check_health()
+
+    def _site_frames(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        d = self.data
+        tip_pos = d.site_xpos[self.tip_sites] * units.M_PER_MM
+        # Each site's z axis (the magnetisation) is the third column of its row-major rotation.
+        tip_axis = d.site_xmat[self.tip_sites].reshape(-1, 3, 3)[:, :, 2]
+        mag_pos = d.site_xpos[self.magnet_sites] * units.M_PER_MM
+        mag_axis = d.site_xmat[self.magnet_sites].reshape(-1, 3, 3)[:, :, 2]
+        return tip_pos, tip_axis, mag_pos, mag_axis
+
+    def _wrench(self) -> magnetics.MagnetWrench:
+        tip_pos, tip_axis, mag_pos, mag_axis = self._site_frames()
+        return magnetics.wrench_on_magnets(tip_pos, tip_axis, mag_pos, mag_axis, self.config.tip_magnet, self.config.robot.magnet)
+
+    def _apply_python_wrench(self) -> None:
+        m, d = self.model, self.data
+        w = self._wrench()
+        d.qfrc_applied[:] = 0.0
+        for k, site in enumerate(self.magnet_sites):
+            mujoco.mj_applyFT(
+                m, d, w.force_N[k] * units.UN_PER_N, w.torque_Nm[k] * units.UNMM_PER_NM, d.site_xpos[site], self.robot_body, d.qfrc_applied
+            )
+
+    def _check_health(self) -> None:
+        d = self.data
+        numbers = np.array([w.number for w in d.warning])
+        new = np.flatnonzero(numbers > self._warnings_seen)
+        self._warnings_seen = numbers
+        if new.size:
+            names = [mujoco.mjtWarning(int(i)).name for i in new]
+            raise PhysicsError(f"MuJoCo warning(s) at t = {d.time:.4f} s: {', '.join(names)}")
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            raise PhysicsError(f"non-finite robot state at t = {d.time:.4f} s: qpos={d.qpos}, qvel={d.qvel}")
+
+    # ----------------------------------------------------------------------------- monitoring
+    def magnetic_wrench(self) -> MagneticReport:
+        """The magnetic wrench at the current state (the reference computation; call it at the
+        control rate, not per physics step). Refreshes kinematics first."""
+        mujoco.mj_kinematics(self.model, self.data)
+        w = self._wrench()
+        _, _, mag_pos, _ = self._site_frames()
+        centre = self.data.xpos[self.robot_body] * units.M_PER_MM
+        force = w.force_N.sum(axis=0)
+        torque = (w.torque_Nm + np.cross(mag_pos - centre, w.force_N)).sum(axis=0)
+        axis = self.robot_axis()
+        lateral = np.cross([0.0, 0.0, 1.0], axis)
+        lateral_norm = np.linalg.norm(lateral)
+        # Nose-up pitch is a rotation about −lateral (right-hand rule with lateral = z × axis).
+        pitch = -float(torque @ lateral) / lateral_norm if lateral_norm > 1e-9 else 0.0
+        return MagneticReport(
+            force_uN=force * units.UN_PER_N,
+            torque_uNmm=torque * units.UNMM_PER_NM,
+            magnet_force_uN=w.force_N * units.UN_PER_N,
+            pitch_torque_uNmm=pitch * units.UNMM_PER_NM,
+        )
+
+    def _robot_contacts(self) -> list[tuple[int, float]]:
+        """(other geom id, normal force µN) of every active contact of the robot."""
+        d = self.data
+        out = []
+        force = np.zeros(6)
+        for i in range(d.ncon):
+            g1, g2 = d.contact.geom[i]
+            if self.robot_geom not in (g1, g2):
+                continue
+            mujoco.mj_contactForce(self.model, d, i, force)
+            out.append((int(g2 if g1 == self.robot_geom else g1), float(force[0])))
+        return out
+
+    def wall_contacts(self) -> int:
+        """Number of contact points between the robot and the side walls right now."""
+        lo, hi = self.wall_geom_range
+        return sum(1 for g, _ in self._robot_contacts() if lo <= g <= hi)
+
+    def lid_normal_force_uN(self) -> float:
+        return sum(f for g, f in self._robot_contacts() if g == self.lid_geom)
+
+    def off_lid(self) -> bool:
+        """True when the robot has dropped away from the lid it should ride on."""
+        return self.robot_height_mm() < -OFF_LID_GAP_MM
+
+    def robot_axis_points_mm(self, n: int = 9) -> np.ndarray:
+        """Points (n, 2) along the robot's capsule axis in the plane."""
+        x, y, _ = self.robot_pose()
+        axis = self.robot_axis()[:2]
+        half = self.config.robot.capsule_half_length_mm
+        s = np.linspace(-half, half, n)[:, None]
+        return np.array([x, y]) + s * axis
+
+    def wall_clearance_mm(self) -> float:
+        """Signed distance (mm) from the robot's surface to the nearest side wall; negative inside."""
+        sd = self.phantom.signed_distance_mm(self.robot_axis_points_mm())
+        return float(np.min(sd) - self.config.robot.radius_mm)
