@@ -200,12 +200,16 @@ class Twin:
 
     # ----------------------------------------------------------------------------- stepping
     def step(self, tip_velocity_mm_s: np.ndarray, duration_s: float) -> CommandReport:
-        """Move the manipulators at joint velocity (2, 4) mm/s for ``duration_s`` of simulated time."""
+        """Move the manipulators at joint velocity (2, 4) mm/s for ``duration_s`` of simulated time.
+
+        The duration is rounded to a whole number of physics steps (33 steps of 1 ms for a 30 Hz
+        control interval); the manipulators move for exactly the simulated time.
+        """
+        if not (math.isfinite(duration_s) and duration_s >= 0.5 * self.timestep_s):
+            raise ValueError(f"duration must be at least half a timestep ({self.timestep_s} s), got {duration_s}")
         n = int(round(duration_s / self.timestep_s))
-        if n < 1 or abs(n * self.timestep_s - duration_s) > 1e-9:
-            raise ValueError(f"duration {duration_s} s must be a positive multiple of the timestep {self.timestep_s} s")
         start = self.manipulators.tip_positions()
-        report = self.manipulators.apply_velocity(tip_velocity_mm_s, duration_s)
+        report = self.manipulators.apply_velocity(tip_velocity_mm_s, n * self.timestep_s)
         end = self.manipulators.tip_positions()
         self.advance(start, end, n)
         return report
