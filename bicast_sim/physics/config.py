@@ -141,14 +141,17 @@ class ManipulatorConfig:
 class ContactConfig:
     """Contact parameters stiff enough for magnetic loads of ~10 mN.
 
-    MuJoCo's default solref 0.02 lets 1 mN push 1.4 mm into a wall; a time constant of two timesteps,
-    critically damped, with a 1e-5 mm wide impedance ramp keeps penetration to a few µm.
+    MuJoCo's default solref 0.02 lets 1 mN push 1.4 mm into a wall. A time constant of two timesteps,
+    critically damped, with impedance 0.95-0.99 over a 1 µm ramp keeps a 10 mN push into a wall to
+    < 1 µm at a 0.5 ms step (tests/physics/test_contacts.py). Measured while choosing: at a 1 ms step
+    every impedance tried (0.9-0.999, ramps 1e-5-1e-2 mm, damping ratio 1-3) chattered against the
+    wall under 10 mN, reaching 0.1-0.2 mm; the notes' (0.99, 0.999, 1e-5) chatters at 0.5 ms too.
     """
 
     friction: float = 0.2  # resin on resin, lubricated by the oil (µ ≤ 0.3 keeps the trap, notes)
     timeconst_steps: float = 2.0
     dampratio: float = 1.0
-    solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 1e-5, 0.5, 2.0)
+    solimp: tuple[float, float, float, float, float] = (0.95, 0.99, 1e-3, 0.5, 2.0)
 
     def __post_init__(self) -> None:
         _check_positive(self, "friction", "dampratio")
@@ -167,9 +170,11 @@ class TwinConfig:
     tip_magnet: CylinderMagnet = TIP_MAGNET
     manipulator: ManipulatorConfig = field(default_factory=ManipulatorConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)
-    # Physics timesteps (s). Planar: the magnetic trap (k ≈ 14 N/m against drag 0.02 N·s/m) limits
-    # explicit magnetics to dt ≲ 2.8 ms; 1 ms leaves margin. The 6-DOF model tilts and needs 0.1 ms.
-    planar_timestep_s: float = 1e-3
+    # Physics timesteps (s). Planar: the magnetic trap (k ≈ 14 N/m against drag 0.02 N·s/m) alone
+    # would allow explicit magnetics up to dt ≈ 2.8 ms, but a 14.7 mg robot pushed into a wall with
+    # 10 mN needs 0.5 ms for the contact to stay stiff (see ContactConfig). The 6-DOF model tilts and
+    # needs 0.1 ms.
+    planar_timestep_s: float = 5e-4
     free_timestep_s: float = 1e-4
 
     def __post_init__(self) -> None:

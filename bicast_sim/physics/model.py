@@ -163,8 +163,11 @@ def _add_phantom(spec: mujoco.MjSpec, phantom, config: TwinConfig, dt: float) ->
     ch = config.channel
     contact = _contact_params(config, dt)
     floor_top, lid_bottom, lid_top = config.floor_top_mm, config.lid_bottom_mm, config.lid_top_mm
-    wall_half_height = 0.5 * (lid_bottom - floor_top)
-    wall_z = 0.5 * (lid_bottom + floor_top)
+    # The wall boxes reach into the lid and the floor: a capsule riding the lid must only ever meet
+    # their vertical faces (at the top edge a box-capsule normal tilts and the contact chatters).
+    wall_bottom, wall_top = floor_top - 0.5, lid_top
+    wall_half_height = 0.5 * (wall_top - wall_bottom)
+    wall_z = 0.5 * (wall_top + wall_bottom)
     for i, box in enumerate(phantom.wall_prisms(thickness_mm=ch.wall_thickness_mm)):
         world.add_geom(
             name=f"wall_{i}",
