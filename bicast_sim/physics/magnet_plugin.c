@@ -1,30 +1,33 @@
-/* bicast.magnets: a MuJoCo passive engine plugin for the wrench of the tip magnets on the robot's magnets.
+/* bicast.magnets: a MuJoCo passive engine plugin for the wrench of the tip magnets on the robot.
  *
  * A line-by-line C port of bicast_sim/physics/magnetics.py::wrench_on_magnets (the reference; the
  * tests hold this file to it at rtol 1e-9). The math, in SI units:
  *
- *   - each tip magnet (cylinder, axial) is two end discs of charge +-M*pi*R^2, each disc integrated with
+ *   - each tip magnet (cylinder, axial) is two end discs of charge +-M*pi*R^2, each integrated with
  *     a 7-point rule: centre weight 1/4, six points at radius R*sqrt(2/3) with weight 1/8;
- *   - each robot magnet is eight sub-dipoles of moment m/8 at axial +-L/(2*sqrt(3)) and radius R/sqrt(2);
+ *   - each robot magnet is eight sub-dipoles of moment m/8 at axial +-L/(2*sqrt(3)) and radius
+ *     R/sqrt(2);
  *   - a charge q gives B = mu0/(4pi) q r/|r|^3, G[i][j] = dB_i/dx_j;
  *   - force on a sub-dipole F_j = m_i G[i][j]; torque m x B plus lever x F about the magnet centre.
  *
- * Each site's z axis is that magnet's magnetisation direction (north side) and its origin the magnet
- * centre. Tip sites normally sit on mocap bodies; magnet sites on the robot body (the robot's magnets act
- * on one another too, but inside one rigid body those forces cancel and are left out).
+ * Each site's z axis is that magnet's magnetisation direction (north side) and its origin the
+ * magnet centre. Tip sites normally sit on mocap bodies; magnet sites on the robot body (the
+ * robot's magnets act on one another too, but inside one rigid body those forces cancel and are
+ * left out, as in the reference).
  *
  * Config attributes (all strings): tip_sites, magnet_sites (space-separated site names),
  * tip_diameter_mm, tip_length_mm, tip_remanence_T, magnet_diameter_mm, magnet_length_mm,
- * magnet_remanence_T, length_unit_m (model length unit in m), force_unit_N (model force unit in N; the
- * torque unit is force_unit_N * length_unit_m).
+ * magnet_remanence_T, length_unit_m (model length unit in m), force_unit_N (model force unit in N;
+ * the torque unit is force_unit_N * length_unit_m).
  *
- * Errors: a missing site or a bad number stops init with mju_error naming it (the Python bindings raise
- * it as an exception); a library built against another MuJoCo version refuses to register, and init
- * warns and returns -1 should it be reached anyway.
+ * Errors: a missing site or a bad number stops init with mju_error naming it (the Python bindings
+ * raise it as an exception); a library built against another MuJoCo version refuses to register,
+ * and init warns and returns -1 should it be reached anyway.
  *
- * The parsed configuration lives in plugin_data and is read-only after init, so simulations that share it
- * (mujoco.rollout threads, mujoco.batch) are safe; scratch memory comes from the mjData stack; nstate = 0.
- * Passive plugins are skipped by MuJoCo when both the spring and the damper flags are disabled.
+ * The parsed configuration lives in plugin_data and is read-only after init, so simulations that
+ * share it (mujoco.rollout threads, mujoco.batch) are safe; scratch memory comes from the mjData
+ * stack; nstate = 0. MuJoCo skips passive plugins when both the spring and the damper flags are
+ * disabled.
  */
 
 #include <math.h>
@@ -73,7 +76,7 @@ typedef struct {
 } MagnetConfig;
 
 
-/*------------------------------------------ configuration ----------------------------------------*/
+/*------------------------------------- configuration -------------------------------------------*/
 
 static void config_free(MagnetConfig* c) {
   if (c) {
@@ -97,8 +100,8 @@ static int read_positive(const mjModel* m, int instance, const char* key, double
     end++;
   }
   if (end == s || !end || *end != '\0' || !isfinite(v) || v <= 0) {
-    snprintf(err, ERRLEN, PLUGIN_NAME ": config attribute '%s' must be a finite number > 0, got '%s'",
-             key, s);
+    snprintf(err, ERRLEN,
+             PLUGIN_NAME ": config attribute '%s' must be a finite number > 0, got '%s'", key, s);
     return -1;
   }
   *out = v;
@@ -106,14 +109,14 @@ static int read_positive(const mjModel* m, int instance, const char* key, double
 }
 
 
-/* Resolve the space-separated site names of `key` into a fresh array; return the count, or -1 with a
- * message in err. */
+/* Resolve the space-separated site names of `key` into a fresh array; return the count, or -1
+ * with a message in err. */
 static int read_sites(const mjModel* m, int instance, const char* key, int** ids, char* err) {
   *ids = NULL;
   const char* s = mj_getPluginConfig(m, instance, key);
   if (!s || !s[0]) {
-    snprintf(err, ERRLEN, PLUGIN_NAME ": config attribute '%s' is missing (space-separated site names)",
-             key);
+    snprintf(err, ERRLEN,
+             PLUGIN_NAME ": config attribute '%s' is missing (space-separated site names)", key);
     return -1;
   }
   size_t len = strlen(s);
@@ -211,7 +214,7 @@ static MagnetConfig* config_parse(const mjModel* m, int instance, char* err) {
 }
 
 
-/*------------------------------------------ geometry ---------------------------------------------*/
+/*------------------------------------- geometry ------------------------------------------------*/
 
 /* Magnetisation axis of a site: the z column of its world rotation, normalised. */
 static void site_axis(const mjData* d, int site, double a[3]) {
@@ -233,7 +236,8 @@ static void cross(const double a[3], const double b[3], double out[3]) {
 }
 
 
-/* Two unit vectors completing the unit axis a to a right-handed frame (magnetics._perpendicular_frame). */
+/* Two unit vectors completing the unit axis a to a right-handed frame
+ * (magnetics._perpendicular_frame). */
 static void perpendicular_frame(const double a[3], double e1[3], double e2[3]) {
   double helper[3] = {0, 0, 0};
   if (fabs(a[0]) < 0.9) {
@@ -250,7 +254,8 @@ static void perpendicular_frame(const double a[3], double e1[3], double e2[3]) {
 }
 
 
-/* Quadrature charges of tip t (magnetics.tip_charges): 7 north-face points, then 7 south-face points. */
+/* Quadrature charges of tip t (magnetics.tip_charges): 7 north-face points, then 7 south-face
+ * points. */
 static void tip_charges(const MagnetConfig* c, const mjData* d, int t, double pos[][3], double* q) {
   int site = c->tip_site[t];
   double centre[3], a[3], e1[3], e2[3];
@@ -283,7 +288,7 @@ static void tip_charges(const MagnetConfig* c, const mjData* d, int t, double po
 }
 
 
-/*------------------------------------------ plugin callbacks -------------------------------------*/
+/*------------------------------------- plugin callbacks ----------------------------------------*/
 
 static int magnets_nstate(const mjModel* m, int instance) {
   return 0;
@@ -332,9 +337,12 @@ static void magnets_compute(const mjModel* m, mjData* d, int instance, int capab
   mj_markStack(d);
   int ncharge = CHARGES_PER_TIP * c->ntip;
   mjtNum* cpos = mj_stackAllocNum(d, 3 * ncharge);
-  mjtNum* cq = mj_stackAllocNum(d, ncharge);
+  mjtNum* kq = mj_stackAllocNum(d, ncharge);  /* mu0/(4pi) * charge */
   for (int t = 0; t < c->ntip; t++) {
-    tip_charges(c, d, t, (double(*)[3])(cpos + 3 * CHARGES_PER_TIP * t), cq + CHARGES_PER_TIP * t);
+    tip_charges(c, d, t, (double(*)[3])(cpos + 3 * CHARGES_PER_TIP * t), kq + CHARGES_PER_TIP * t);
+  }
+  for (int n = 0; n < ncharge; n++) {
+    kq[n] *= c->k;
   }
 
   const double axial = (1.0 / (2.0 * sqrt(3.0))) * c->mag_length_m;
@@ -368,10 +376,10 @@ static void magnets_compute(const mjModel* m, mjData* d, int instance, int capab
       double b[3] = {0, 0, 0}, f[3] = {0, 0, 0};
       for (int n = 0; n < ncharge; n++) {
         double r[3] = {p[0] - cpos[3 * n], p[1] - cpos[3 * n + 1], p[2] - cpos[3 * n + 2]};
-        double d2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
-        double qk_d3 = c->k * cq[n] / (d2 * sqrt(d2));
+        double inv_d2 = 1.0 / (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
+        double qk_d3 = kq[n] * inv_d2 * sqrt(inv_d2);  /* mu0/(4pi) q / |r|^3 */
         double rm = r[0] * mom[0] + r[1] * mom[1] + r[2] * mom[2];
-        double g_rm = 3.0 * qk_d3 * rm / d2;
+        double g_rm = 3.0 * qk_d3 * rm * inv_d2;
         for (int i = 0; i < 3; i++) {
           b[i] += qk_d3 * r[i];
           f[i] += qk_d3 * mom[i] - g_rm * r[i];  /* G = qk/d^3 (I - 3 r r^T / d^2) */

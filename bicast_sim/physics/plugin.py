@@ -1,8 +1,9 @@
 """The compiled magnet plugin ``bicast.magnets``: build, load, and add it to an MjSpec.
 
-``magnet_plugin.c`` (beside this file) is a MuJoCo passive engine plugin that computes exactly the math
-of :func:`bicast_sim.physics.magnetics.wrench_on_magnets` (the reference, which the tests hold it to)
-and adds each robot magnet's force and torque at its own site to ``qfrc_passive`` in every step.
+``magnet_plugin.c`` (beside this file) is a MuJoCo passive engine plugin that computes exactly
+the math of :func:`bicast_sim.physics.magnetics.wrench_on_magnets` (the reference, which the tests
+hold it to) and adds each robot magnet's force and torque at its own site to ``qfrc_passive`` in
+every step.
 
 The plugin is tied to one exact MuJoCo version, so it is built on first use against the headers and
 ``libmujoco`` of the *installed* mujoco wheel, with the system C compiler, into a per-user cache::
@@ -20,7 +21,8 @@ Typical use::
 Units: the model's length unit is ``length_unit_m`` (1e-3 for our mm-g-s models) and its force unit
 ``force_unit_N`` (1e-6, µN, for mm-g-s); torques are in force_unit · length_unit (µN·mm).
 Each site's z axis is the magnetisation direction (north side), its origin the magnet centre.
-Passive plugins are skipped when both the spring and the damper flags of ``opt.disableflags`` are set.
+Passive plugins are skipped when both the spring and the damper flags of ``opt.disableflags`` are
+set.
 """
 
 from __future__ import annotations
@@ -58,7 +60,7 @@ class MagnetPluginUnavailable(RuntimeError):
 
 
 def cache_dir() -> Path:
-    """Per-user folder for built plugins: $BICAST_CACHE_DIR, $XDG_CACHE_HOME/bicast_sim or ~/.cache."""
+    """Build folder: $BICAST_CACHE_DIR, $XDG_CACHE_HOME/bicast_sim or ~/.cache/bicast_sim."""
     if os.environ.get("BICAST_CACHE_DIR"):
         return Path(os.environ["BICAST_CACHE_DIR"]).expanduser()
     xdg = os.environ.get("XDG_CACHE_HOME")
@@ -75,8 +77,8 @@ def _mujoco_paths() -> tuple[Path, Path]:
     library = next((p for p in candidates if p.is_file()), None)
     if not (include / "mujoco" / "mujoco.h").is_file() or library is None:
         raise MagnetPluginUnavailable(
-            f"cannot build {PLUGIN_NAME}: the mujoco {version} wheel at {package} lacks its headers "
-            f"or libmujoco (looked for {', '.join(p.name for p in candidates)})"
+            f"cannot build {PLUGIN_NAME}: the mujoco {version} wheel at {package} lacks its "
+            f"headers or libmujoco (looked for {', '.join(p.name for p in candidates)})"
         )
     return include, library
 
@@ -99,7 +101,7 @@ def _find_compiler() -> list[str]:
 
 
 def plugin_library_path() -> Path:
-    """Where the plugin built from the current source for the installed mujoco lives (may not exist)."""
+    """Where the build of the current source for the installed mujoco lives (may not exist yet)."""
     digest = hashlib.sha256(SOURCE_PATH.read_bytes())
     digest.update(" ".join(_CFLAGS).encode())
     digest.update(sys.platform.encode())
@@ -112,11 +114,20 @@ def _build(target: Path) -> None:
     include, library = _mujoco_paths()
     compiler = _find_compiler()
     target.parent.mkdir(parents=True, exist_ok=True)
-    # Compile to a private temporary name, then rename: concurrent builders never see a partial file.
+    # Compile to a private temporary name, then rename: concurrent builders never see half a file.
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     os.close(fd)
     tmp = Path(tmp_name)
-    argv = [*compiler, *_CFLAGS, f"-I{include}", str(SOURCE_PATH), "-o", str(tmp), str(library), "-lm"]
+    argv = [
+        *compiler,
+        *_CFLAGS,
+        f"-I{include}",
+        str(SOURCE_PATH),
+        "-o",
+        str(tmp),
+        str(library),
+        "-lm",
+    ]
     if sys.platform == "darwin":
         argv.insert(len(compiler), "-dynamiclib")
     try:
@@ -154,7 +165,9 @@ def ensure_magnet_plugin() -> Path:
             ctypes.CDLL(str(target))
             mujoco.mj_loadPluginLibrary(str(target))
         except Exception as exc:  # OSError from dlopen, mujoco.FatalError from registration
-            raise MagnetPluginUnavailable(f"cannot load {PLUGIN_NAME} from {target}: {exc}") from exc
+            raise MagnetPluginUnavailable(
+                f"cannot load {PLUGIN_NAME} from {target}: {exc}"
+            ) from exc
         _loaded_path = target
         logger.debug("loaded %s from %s", PLUGIN_NAME, target)
         return target
@@ -165,7 +178,9 @@ def _site_list(names: Sequence[str], what: str) -> str:
         names = names.split()
     names = list(names)
     if not names or any(not n or any(ch.isspace() for ch in n) for n in names):
-        raise ValueError(f"{what} must be a non-empty list of site names without spaces, got {names!r}")
+        raise ValueError(
+            f"{what} must be a non-empty list of site names without spaces, got {names!r}"
+        )
     return " ".join(names)
 
 

@@ -34,6 +34,8 @@ log = logging.getLogger(__name__)
 MAGNETICS_MODES = ("auto", "plugin", "python")
 # The robot counts as off the lid when its top is this far below the lid's underside (mm).
 OFF_LID_GAP_MM = 0.05
+# Largest jump of a tip between two mocap updates in the compiled path (mm).
+MAX_TIP_JUMP_MM = 0.002
 
 
 class PhysicsError(RuntimeError):
@@ -172,7 +174,7 @@ class Twin:
         """(x mm, y mm, yaw rad) of the robot centre and its head direction, from the current qpos."""
         q, a = self.data.qpos, self.qpos_adr
         if self.kind == "planar":
-            yaw = q[a["yaw"]]
+            yaw = math.remainder(q[a["yaw"]], 2 * math.pi)  # the hinge angle is unbounded
         else:
             head = self.robot_axis()
             yaw = math.atan2(head[1], head[0])
@@ -222,16 +224,27 @@ class Twin:
         """Integrate ``n_steps`` physics steps while the tips move linearly between two positions."""
         m, d = self.model, self.data
         mocap = self.tip_mocap
-        delta = (np.asarray(tips_to_mm) - np.asarray(tips_from_mm)) / n_steps
-        python_magnetics = self.magnetics_mode == "python"
-        for k in range(1, n_steps + 1):
-            d.mocap_pos[mocap] = tips_from_mm + k * delta
-            if python_magnetics:
+        tips_from_mm = np.asarray(tips_from_mm, dtype=float)
+        delta = (np.asarray(tips_to_mm) - tips_from_mm) / n_steps
+        if self.magnetics_mode == "python":
+            for k in range(1, n_steps + 1):
+                d.mocap_pos[mocap] = tips_from_mm + k * delta
                 mujoco.mj_step1(m, d)
                 self._apply_python_wrench()
                 mujoco.mj_step2(m, d)
-            else:
-                mujoco.mj_step(m, d)
+        else:
+            # The tips move in chunks of steps, each at the chunk's mid-point, small enough that no
+            # tip jumps more than MAX_TIP_JUMP_MM (a 2 µm jump changes the trap force by ~30 µN of
+            # ~10 mN); still, the mocap update costs Python time only once per chunk.
+            per_step = float(np.abs(delta).max())
+            chunk = n_steps if per_step == 0 else max(1, min(n_steps, int(MAX_TIP_JUMP_MM / per_step)))
+            done = 0
+            while done < n_steps:
+                k = min(chunk, n_steps - done)
+                d.mocap_pos[mocap] = tips_from_mm + (done + 0.5 * (k + 1)) * delta
+                mujoco.mj_step(m, d, k)
+                done += k
+            d.mocap_pos[mocap] = tips_from_mm + n_steps * delta
         self._check_health()
 
     def _site_frames(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -1,0 +1,340 @@
+"""Phantom files: load, validate and hold the declarative description of a vascular phantom.
+
+A phantom file (``.toml`` or ``.json``, same keys; see DESIGN.md) names centerline nodes in the
+microscope frame (mm, x right, y up), the start node, the task targets and the vessels joining the
+nodes. Everything wrong with a file is reported as one :class:`PhantomError` whose message names the
+file and the field, e.g. ``vascular.toml: vessels[2].width_mm: width must be > 0 mm, got -1.0``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+Point = tuple[float, float]
+
+_TOP_KEYS = {"name", "start", "nodes", "targets", "vessels"}
+_VESSEL_KEYS = {"from", "to", "width_mm", "points"}
+_VESSEL_REQUIRED = ("from", "to", "width_mm")
+# Two consecutive centerline points closer than this are a zero-length segment (mm).
+_MIN_SEGMENT_MM = 1e-6
+
+
+class PhantomError(ValueError):
+    """A phantom file or dict is invalid; the message names the source and the offending field."""
+
+
+@dataclass(frozen=True)
+class VesselSpec:
+    """One vessel: a centerline polyline from ``start_node`` to ``end_node``.
+
+    Attributes:
+        start_node: name of the node the centerline starts at (the file's ``from``).
+        end_node: name of the node it ends at (the file's ``to``).
+        width_start_mm: lumen width at ``start_node`` (mm).
+        width_end_mm: lumen width at ``end_node`` (mm); the width tapers linearly in arc length.
+        points: intermediate centerline points (mm, microscope frame), endpoints excluded.
+    """
+
+    start_node: str
+    end_node: str
+    width_start_mm: float
+    width_end_mm: float
+    points: tuple[Point, ...] = ()
+
+    def polyline(self, nodes: Mapping[str, Point]) -> tuple[Point, ...]:
+        """Full centerline ``(start, *points, end)`` in mm, using the node positions ``nodes``."""
+        return (tuple(nodes[self.start_node]), *self.points, tuple(nodes[self.end_node]))
+
+    def width_at(self, fraction: float) -> float:
+        """Width (mm) at ``fraction`` ∈ [0, 1] of the vessel's arc length."""
+        return self.width_start_mm + (self.width_end_mm - self.width_start_mm) * fraction
+
+
+@dataclass(frozen=True)
+class PhantomSpec:
+    """A validated phantom description (all lengths in mm, microscope frame).
+
+    Attributes:
+        name: human-readable phantom name.
+        start: node where the robot starts (the trunk entrance).
+        nodes: node name → (x, y) position (mm).
+        targets: target label (the paper's tasks ``A``, ``B``, ``C``) → node name.
+        vessels: the vessels; their graph is a tree containing ``start`` and every target.
+        source: where the spec came from (file name or ``"<dict>"``), used in error messages.
+    """
+
+    name: str
+    start: str
+    nodes: dict[str, Point]
+    targets: dict[str, str]
+    vessels: tuple[VesselSpec, ...]
+    source: str = "<dict>"
+
+
+def load_phantom(path: str | Path) -> PhantomSpec:
+    """Read and validate a phantom file (``.toml`` or ``.json``).
+
+    Raises:
+        PhantomError: the file is missing, has an unknown suffix, cannot be parsed or is invalid.
+    """
+    path = Path(path)
+    source = path.name
+    suffix = path.suffix.lower()
+    if suffix not in (".toml", ".json"):
+        raise PhantomError(
+            f"{source}: file: unknown phantom file suffix {path.suffix!r}; "
+            "expected '.toml' or '.json'"
+        )
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise PhantomError(f"{source}: file: cannot read {path}: {exc.strerror or exc}") from None
+    try:
+        if suffix == ".toml":
+            data = tomllib.loads(raw.decode("utf-8"))
+        else:
+            data = json.loads(raw.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise PhantomError(f"{source}: file: cannot parse {suffix[1:].upper()}: {exc}") from None
+    return phantom_from_dict(data, source=source)
+
+
+def phantom_from_dict(data: Any, source: str = "<dict>") -> PhantomSpec:
+    """Validate the parsed content of a phantom file and build a :class:`PhantomSpec`.
+
+    Raises:
+        PhantomError: naming ``source`` and the offending field.
+    """
+
+    def fail(field: str, message: str) -> PhantomError:
+        return PhantomError(f"{source}: {field}: {message}")
+
+    if not isinstance(data, Mapping):
+        raise fail("<top level>", f"expected a table/object, got {_type_name(data)}")
+    unknown = sorted(set(data) - _TOP_KEYS)
+    if unknown:
+        raise fail(unknown[0], f"unknown key; allowed keys are {sorted(_TOP_KEYS)}")
+    for key in ("name", "start", "nodes", "targets", "vessels"):
+        if key not in data:
+            raise fail(key, "missing required key")
+
+    name = data["name"]
+    if not isinstance(name, str) or not name.strip():
+        raise fail("name", f"expected a non-empty string, got {name!r}")
+
+    nodes_raw = data["nodes"]
+    if not isinstance(nodes_raw, Mapping) or not nodes_raw:
+        raise fail("nodes", f"expected a non-empty table of name = [x, y], got {_short(nodes_raw)}")
+    nodes: dict[str, Point] = {}
+    for node_name, value in nodes_raw.items():
+        nodes[str(node_name)] = _point(value, f"nodes.{node_name}", fail)
+
+    start = data["start"]
+    if not isinstance(start, str):
+        raise fail("start", f"expected a node name (string), got {_short(start)}")
+    if start not in nodes:
+        raise fail("start", f"unknown node {start!r}; known nodes: {sorted(nodes)}")
+
+    targets_raw = data["targets"]
+    if not isinstance(targets_raw, Mapping) or not targets_raw:
+        raise fail(
+            "targets", f"expected a non-empty table of label = node, got {_short(targets_raw)}"
+        )
+    targets: dict[str, str] = {}
+    for label, node in targets_raw.items():
+        field = f"targets.{label}"
+        if not isinstance(node, str):
+            raise fail(field, f"expected a node name (string), got {_short(node)}")
+        if node not in nodes:
+            raise fail(field, f"unknown node {node!r}; known nodes: {sorted(nodes)}")
+        if node == start:
+            raise fail(field, f"target node {node!r} is the start node")
+        targets[str(label)] = node
+
+    vessels_raw = data["vessels"]
+    if not isinstance(vessels_raw, list) or not vessels_raw:
+        raise fail("vessels", f"expected a non-empty list of vessels, got {_short(vessels_raw)}")
+    vessels = tuple(_vessel(v, f"vessels[{i}]", nodes, fail) for i, v in enumerate(vessels_raw))
+
+    _check_tree(vessels, fail)
+    _check_reachable(start, targets, vessels, fail)
+    _check_overlaps(vessels, nodes, fail)
+    return PhantomSpec(
+        name=name, start=start, nodes=nodes, targets=targets, vessels=vessels, source=source
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# field validators
+
+
+def _type_name(value: Any) -> str:
+    return type(value).__name__
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _number(value: Any, field: str, fail) -> float:
+    # bool is an int subclass; `true` is never a sensible coordinate or width.
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise fail(field, f"expected a number, got {_short(value)}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise fail(field, f"expected a finite number, got {number}")
+    return number
+
+
+def _point(value: Any, field: str, fail) -> Point:
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise fail(field, f"expected [x, y] in mm, got {_short(value)}")
+    return (_number(value[0], f"{field}[0]", fail), _number(value[1], f"{field}[1]", fail))
+
+
+def _width(value: Any, field: str, fail) -> tuple[float, float]:
+    if isinstance(value, (list, tuple)):
+        if len(value) != 2:
+            raise fail(field, f"expected a width or [start, end] in mm, got {_short(value)}")
+        widths = [_finite_width(v, f"{field}[{k}]", fail) for k, v in enumerate(value)]
+        return widths[0], widths[1]
+    width = _finite_width(value, field, fail)
+    return width, width
+
+
+def _finite_width(value: Any, field: str, fail) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise fail(field, f"expected a width in mm (number), got {_short(value)}")
+    width = float(value)
+    if not math.isfinite(width):
+        raise fail(field, f"width must be finite, got {width}")
+    if width <= 0.0:
+        raise fail(field, f"width must be > 0 mm, got {width}")
+    return width
+
+
+def _vessel(value: Any, field: str, nodes: dict[str, Point], fail) -> VesselSpec:
+    if not isinstance(value, Mapping):
+        raise fail(field, f"expected a table/object, got {_short(value)}")
+    unknown = sorted(set(value) - _VESSEL_KEYS)
+    if unknown:
+        raise fail(f"{field}.{unknown[0]}", f"unknown key; allowed keys are {sorted(_VESSEL_KEYS)}")
+    for key in _VESSEL_REQUIRED:
+        if key not in value:
+            raise fail(f"{field}.{key}", "missing required key")
+    ends = []
+    for key in ("from", "to"):
+        node = value[key]
+        if not isinstance(node, str):
+            raise fail(f"{field}.{key}", f"expected a node name (string), got {_short(node)}")
+        if node not in nodes:
+            raise fail(f"{field}.{key}", f"unknown node {node!r}; known nodes: {sorted(nodes)}")
+        ends.append(node)
+    if ends[0] == ends[1]:
+        raise fail(f"{field}.to", f"vessel goes from node {ends[0]!r} to itself")
+    width_start, width_end = _width(value["width_mm"], f"{field}.width_mm", fail)
+    points_raw = value.get("points", [])
+    if not isinstance(points_raw, list):
+        raise fail(f"{field}.points", f"expected a list of [x, y], got {_short(points_raw)}")
+    points = tuple(_point(p, f"{field}.points[{k}]", fail) for k, p in enumerate(points_raw))
+    vessel = VesselSpec(ends[0], ends[1], width_start, width_end, points)
+
+    polyline = vessel.polyline(nodes)
+    for k in range(len(polyline) - 1):
+        (x0, y0), (x1, y1) = polyline[k], polyline[k + 1]
+        if math.hypot(x1 - x0, y1 - y0) < _MIN_SEGMENT_MM:
+            where = f"{field}.points" if points else f"{field}.to"
+            raise fail(where, f"zero-length centerline segment {k} at ({x0}, {y0})")
+    return vessel
+
+
+# --------------------------------------------------------------------------------------------
+# whole-phantom checks
+
+
+def _check_tree(vessels: tuple[VesselSpec, ...], fail) -> None:
+    """The vessel graph must be a tree: no duplicate vessels, no cycles (union-find)."""
+    seen: dict[frozenset[str], int] = {}
+    parent: dict[str, str] = {}
+
+    def root(node: str) -> str:
+        parent.setdefault(node, node)
+        while parent[node] != node:
+            parent[node] = parent[parent[node]]
+            node = parent[node]
+        return node
+
+    for i, vessel in enumerate(vessels):
+        key = frozenset((vessel.start_node, vessel.end_node))
+        if key in seen:
+            raise fail(
+                f"vessels[{i}]",
+                f"duplicate vessel between {vessel.start_node!r} and "
+                f"{vessel.end_node!r} (same as vessels[{seen[key]}])",
+            )
+        seen[key] = i
+        a, b = root(vessel.start_node), root(vessel.end_node)
+        if a == b:
+            raise fail(
+                f"vessels[{i}]",
+                f"vessel {vessel.start_node!r} → {vessel.end_node!r} "
+                "closes a cycle; the vessel graph must be a tree",
+            )
+        parent[a] = b
+
+
+def _check_reachable(start: str, targets: dict[str, str], vessels, fail) -> None:
+    adjacency: dict[str, set[str]] = {}
+    for v in vessels:
+        adjacency.setdefault(v.start_node, set()).add(v.end_node)
+        adjacency.setdefault(v.end_node, set()).add(v.start_node)
+    reached, frontier = {start}, [start]
+    while frontier:
+        for nxt in adjacency.get(frontier.pop(), ()):
+            if nxt not in reached:
+                reached.add(nxt)
+                frontier.append(nxt)
+    for label, node in targets.items():
+        if node not in reached:
+            raise fail(
+                f"targets.{label}",
+                f"target node {node!r} is not reachable from the start "
+                f"node {start!r} through the vessels",
+            )
+
+
+def _check_overlaps(vessels: tuple[VesselSpec, ...], nodes: dict[str, Point], fail) -> None:
+    """Refuse self-crossing centerlines and lumens of unrelated vessels that intersect.
+
+    Vessels sharing a node overlap there by construction (that is the junction), so only vessels
+    with no node in common are compared.
+    """
+    # Imported here: geometry imports this module for PhantomSpec.
+    import shapely
+
+    from bicast_sim.phantom.geometry import vessel_polygon
+
+    for i, vessel in enumerate(vessels):
+        line = shapely.LineString(vessel.polyline(nodes))
+        if not line.is_simple:
+            raise fail(f"vessels[{i}].points", "the vessel's centerline crosses itself")
+    polygons = [vessel_polygon(v, nodes) for v in vessels]
+    tree = shapely.STRtree(polygons)
+    for i, j in zip(*tree.query(polygons, predicate="intersects"), strict=True):
+        if j <= i:
+            continue
+        a, b = vessels[i], vessels[j]
+        if {a.start_node, a.end_node} & {b.start_node, b.end_node}:
+            continue
+        raise fail(
+            f"vessels[{j}]",
+            f"lumen of {b.start_node!r} → {b.end_node!r} overlaps the lumen "
+            f"of vessels[{i}] ({a.start_node!r} → {a.end_node!r}); they share no node",
+        )

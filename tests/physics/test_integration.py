@@ -1,0 +1,122 @@
+"""Integrator properties: timestep convergence, bit-exact determinism, plugin = Python reference,
+health checks (NaN, warnings), and golden trajectories of fixed manoeuvres."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bicast_sim.physics.config import TwinConfig
+from bicast_sim.physics.twin import PhysicsError, Twin
+from tests.physics.conftest import straight_manoeuvre
+
+GOLDEN = Path(__file__).parent / "golden"
+
+
+def test_timestep_convergence(straight_phantom):
+    finals = {}
+    for dt in (5e-4, 2.5e-4, 1.25e-4):
+        twin = Twin(straight_phantom, TwinConfig(planar_timestep_s=dt))
+        poses, _ = straight_manoeuvre(twin, duration_s=3.0)
+        finals[dt] = poses
+    err_coarse = np.abs(finals[5e-4] - finals[1.25e-4])[:, :2].max()
+    err_mid = np.abs(finals[2.5e-4] - finals[1.25e-4])[:, :2].max()
+    assert err_coarse < 0.01  # mm, along the whole trajectory
+    assert err_mid <= err_coarse
+
+
+def _random_commands(seed, n=40):
+    rng = np.random.default_rng(seed)
+    v = rng.normal(scale=0.8, size=(n, 2, 4))
+    v[:, :, 2:] *= 0.1  # little Z and D motion
+    return v
+
+
+def test_bit_exact_determinism(straight_phantom):
+    runs = []
+    for _ in range(2):
+        twin = Twin(straight_phantom)
+        twin.reset([-2.0, 0.0, 0.0])
+        for v in _random_commands(7):
+            twin.step(v, 0.02)
+        runs.append((twin.data.qpos.copy(), twin.data.qvel.copy()))
+    assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
+
+
+def test_plugin_matches_python_reference_along_a_manoeuvre(straight_phantom):
+    plugin = Twin(straight_phantom, magnetics_mode="auto")
+    if plugin.magnetics_mode != "plugin":
+        pytest.skip("compiled magnet plugin unavailable")
+    python = Twin(straight_phantom, magnetics_mode="python")
+    # Still tips (the compiled path moves tips in chunks), the robot released off the trap pose:
+    # it slides, turns and settles under the magnetic wrench alone.
+    for twin in (plugin, python):
+        twin.reset([-2.0, 0.0, 0.0], tips_mm=twin.trap_tip_positions([-1.4, 0.3, 0.2]))
+        twin.hold(0.3)
+    assert np.abs(plugin.robot_pose() - [-2.0, 0.0, 0.0]).max() > 0.1  # it really moved
+    np.testing.assert_allclose(plugin.data.qpos, python.data.qpos, rtol=0, atol=1e-9)
+
+
+def test_nan_command_and_state_raise_clearly(straight_phantom):
+    twin = Twin(straight_phantom)
+    bad = np.zeros((2, 4))
+    bad[1, 2] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        twin.step(bad, 0.01)
+    with pytest.raises(ValueError, match="shape"):
+        twin.step(np.zeros(8), 0.01)
+    with pytest.raises(ValueError, match="pose"):
+        twin.reset([0.0, np.inf, 0.0])
+    twin.reset([0.0, 0.0, 0.0])
+    twin.data.qvel[0] = np.nan
+    with pytest.raises(PhysicsError):
+        twin.hold(0.01)
+
+
+def test_speed_limits_are_reported_not_silent(straight_phantom):
+    twin = Twin(straight_phantom)
+    twin.reset([0.0, 0.0, 0.0])
+    v = np.zeros((2, 4))
+    v[0, 0] = 50.0  # mm/s, ten times the limit
+    report = twin.step(v, 0.01)
+    assert report.speed_clipped[0, 0] and report.any
+    assert twin.tips_mm()[0, 0] - twin.trap_tip_positions([0, 0, 0])[0, 0] == pytest.approx(0.05, abs=1e-9)
+
+
+def test_model_has_no_warnings_and_the_expected_parts(tree_phantom):
+    for kind in ("planar", "free"):
+        twin = Twin(tree_phantom, kind=kind)
+        twin.hold(0.1)
+        assert all(w.number == 0 for w in twin.data.warning)
+        assert twin.model.nmocap == 2
+        assert twin.wall_geom_range[1] - twin.wall_geom_range[0] > 50  # one box per lumen edge
+        assert twin.model.opt.timestep == (5e-4 if kind == "planar" else 1e-4)
+
+
+# ----------------------------------------------------------------------------- golden trajectories
+def golden_manoeuvres(tree_phantom):
+    """The fixed manoeuvres whose trajectories are committed under tests/physics/golden/.
+
+    Regenerate (after a deliberate physics change, reviewed): ``python -m tests.physics.make_golden``
+    """
+    from bicast_sim.physics.manoeuvres import follow_route
+
+    out = {}
+    twin = Twin(tree_phantom)
+    for target in ("A", "C"):
+        twin.reset(twin.start_pose(target))
+        log = follow_route(twin, target, speed_mm_s=1.0, max_time_s=8.0)
+        out[f"route_{target}"] = np.asarray(log.pose)
+    return out
+
+
+def test_golden_trajectories(tree_phantom):
+    reference = np.load(GOLDEN / "manoeuvres.npz")
+    current = golden_manoeuvres(tree_phantom)
+    assert set(reference.files) == set(current)
+    for name, traj in current.items():
+        assert traj.shape == reference[name].shape, name
+        # Bit-exact on the machine that made them; 1 µm / 0.01° allows other CPUs' rounding.
+        np.testing.assert_allclose(traj[:, :2], reference[name][:, :2], atol=1e-3, err_msg=name)
+        np.testing.assert_allclose(traj[:, 2], reference[name][:, 2], atol=math.radians(0.01), err_msg=name)
