@@ -82,7 +82,7 @@ class Twin:
         self._ids()
         min_tip_z = self.config.lid_top_mm + self.config.manipulator.lid_clearance_mm + 0.5 * self.config.tip_magnet.length_mm
         self.manipulators = Manipulators(self.config.manipulator, tip_home_positions(phantom, self.config), min_tip_z)
-        self._warnings_seen = np.zeros(len(self.data.warning), dtype=int)
+        self._warnings_seen = np.zeros(len(self.data.warning.number), dtype=int)
         self.reset()
 
     # ----------------------------------------------------------------------------- construction
@@ -158,7 +158,7 @@ class Twin:
         self.manipulators.q_mm = self.manipulators.joints_for_tips(tips)
         self.data.mocap_pos[self.tip_mocap] = self.manipulators.tip_positions()
         mujoco.mj_forward(self.model, self.data)
-        self._warnings_seen[:] = [w.number for w in self.data.warning]
+        self._warnings_seen[:] = self.data.warning.number
 
     def set_robot_pose(self, pose) -> None:
         x, y, yaw = (float(v) for v in pose)
@@ -271,7 +271,7 @@ class Twin:
 
     def _check_health(self) -> None:
         d = self.data
-        numbers = np.array([w.number for w in d.warning])
+        numbers = np.array(d.warning.number)
         new = np.flatnonzero(numbers > self._warnings_seen)
         self._warnings_seen = numbers
         if new.size:
