@@ -4,9 +4,10 @@
  * tests hold this file to it at rtol 1e-9). The math, in SI units:
  *
  *   - each tip magnet (cylinder, axial) is two end discs of charge +-M*pi*R^2, each integrated with
- *     a 7-point rule: centre weight 1/4, six points at radius R*sqrt(2/3) with weight 1/8;
- *   - each robot magnet is eight sub-dipoles of moment m/8 at axial +-L/(2*sqrt(3)) and radius
- *     R/sqrt(2);
+ *     a 5-point rule: centre weight 1/4, four points at radius R*sqrt(2/3) with weight 3/16;
+ *   - each robot magnet is two sub-dipoles of moment m/2 on its axis at +-sqrt(L^2/12 - R^2/4)
+ *     (a flat magnet, L^2/12 < R^2/4: four of m/4 on a transverse ring of radius
+ *     sqrt(2 (R^2/4 - L^2/12)));
  *   - a charge q gives B = mu0/(4pi) q r/|r|^3, G[i][j] = dB_i/dx_j;
  *   - force on a sub-dipole F_j = m_i G[i][j]; torque m x B plus lever x F about the magnet centre.
  *
@@ -40,11 +41,10 @@
 #define PLUGIN_NAME "bicast.magnets"
 
 /* Disc quadrature of each tip face and sub-dipoles of each robot magnet (see magnetics.py). */
-#define DISC_POINTS 7          /* centre + ring */
-#define DISC_RING_POINTS 6
+#define DISC_POINTS 5          /* centre + ring */
+#define DISC_RING_POINTS 4
 #define DISC_CENTRE_WEIGHT 0.25
-#define SUBDIPOLE_RING_POINTS 4
-#define SUBDIPOLES 8           /* 2 axial layers x 4 around */
+#define FLAT_RING_POINTS 4     /* sub-dipoles of a flat magnet */
 #define CHARGES_PER_TIP (2 * DISC_POINTS)
 #define ERRLEN 512
 
@@ -67,12 +67,15 @@ typedef struct {
   double tip_face_charge_Am;                    /* M * pi * R^2 */
   double mag_radius_m;
   double mag_length_m;
-  double sub_moment_Am2;                        /* |m| / 8 */
+  int nsub;                                     /* sub-dipoles per robot magnet: 2 or 4 */
+  double sub_axial_m;                           /* axial offset of the pair (nsub == 2) */
+  double sub_radius_m;                          /* transverse ring radius (nsub == 4) */
+  double sub_moment_Am2;                        /* |m| / nsub */
   double k;                                     /* mu0 / (4 pi) */
   double length_unit_m;
   double force_unit_N;
   double disc_cos[DISC_RING_POINTS], disc_sin[DISC_RING_POINTS];
-  double sub_cos[SUBDIPOLE_RING_POINTS], sub_sin[SUBDIPOLE_RING_POINTS];
+  double sub_cos[FLAT_RING_POINTS], sub_sin[FLAT_RING_POINTS];
 } MagnetConfig;
 
 
@@ -198,15 +201,26 @@ static MagnetConfig* config_parse(const mjModel* m, int instance, char* err) {
   c->mag_radius_m = 0.5e-3 * mag_d_mm;
   c->mag_length_m = 1e-3 * mag_l_mm;
   double mag_volume = M_PI * (c->mag_radius_m * c->mag_radius_m) * c->mag_length_m;
-  c->sub_moment_Am2 = (mag_br / mu0) * mag_volume / SUBDIPOLES;
+  /* magnetics.subdipole_layout: axial minus transverse second moment decides the layout */
+  double anisotropy = (c->mag_length_m * c->mag_length_m) / 12.0 - (c->mag_radius_m * c->mag_radius_m) / 4.0;
+  if (anisotropy >= 0.0) {
+    c->nsub = 2;
+    c->sub_axial_m = sqrt(anisotropy);
+    c->sub_radius_m = 0.0;
+  } else {
+    c->nsub = FLAT_RING_POINTS;
+    c->sub_axial_m = 0.0;
+    c->sub_radius_m = sqrt(-2.0 * anisotropy);
+  }
+  c->sub_moment_Am2 = ((mag_br / mu0) * mag_volume) / c->nsub;
 
   for (int k = 0; k < DISC_RING_POINTS; k++) {
     double phi = 2.0 * M_PI * k / DISC_RING_POINTS;
     c->disc_cos[k] = cos(phi);
     c->disc_sin[k] = sin(phi);
   }
-  for (int k = 0; k < SUBDIPOLE_RING_POINTS; k++) {
-    double phi = 2.0 * M_PI * k / SUBDIPOLE_RING_POINTS;
+  for (int k = 0; k < FLAT_RING_POINTS; k++) {
+    double phi = 2.0 * M_PI * k / FLAT_RING_POINTS;
     c->sub_cos[k] = cos(phi);
     c->sub_sin[k] = sin(phi);
   }
@@ -254,7 +268,7 @@ static void perpendicular_frame(const double a[3], double e1[3], double e2[3]) {
 }
 
 
-/* Quadrature charges of tip t (magnetics.tip_charges): 7 north-face points, then 7 south-face
+/* Quadrature charges of tip t (magnetics.tip_charges): 5 north-face points, then 5 south-face
  * points. */
 static void tip_charges(const MagnetConfig* c, const mjData* d, int t, double pos[][3], double* q) {
   int site = c->tip_site[t];
@@ -345,8 +359,6 @@ static void magnets_compute(const mjModel* m, mjData* d, int instance, int capab
     kq[n] *= c->k;
   }
 
-  const double axial = (1.0 / (2.0 * sqrt(3.0))) * c->mag_length_m;
-  const double radial = (1.0 / sqrt(2.0)) * c->mag_radius_m;
   const double torque_unit = c->force_unit_N * c->length_unit_m;
 
   for (int j = 0; j < c->nmag; j++) {
@@ -362,13 +374,15 @@ static void magnets_compute(const mjModel* m, mjData* d, int instance, int capab
     }
 
     double force[3] = {0, 0, 0}, torque[3] = {0, 0, 0};
-    for (int s = 0; s < SUBDIPOLES; s++) {
-      /* sub-dipoles 0-3: +axial layer, 4-7: -axial layer (magnetics.magnet_subdipoles) */
-      int k = s % SUBDIPOLE_RING_POINTS;
-      double sign = s < SUBDIPOLE_RING_POINTS ? 1.0 : -1.0;
+    for (int s = 0; s < c->nsub; s++) {
+      /* magnetics.magnet_subdipoles: the axial pair +h, -h, or the transverse ring */
       double lever[3], p[3];
       for (int i = 0; i < 3; i++) {
-        lever[i] = radial * (c->sub_cos[k] * e1[i] + c->sub_sin[k] * e2[i]) + sign * axial * a[i];
+        if (c->nsub == 2) {
+          lever[i] = (s == 0 ? c->sub_axial_m : -c->sub_axial_m) * a[i];
+        } else {
+          lever[i] = c->sub_radius_m * (c->sub_cos[s] * e1[i] + c->sub_sin[s] * e2[i]);
+        }
         p[i] = centre[i] + lever[i];
       }
 

@@ -7,17 +7,21 @@ plugin may replace the hot path and is tested against these functions.
 Model (chosen by comparison with magpylib's exact cylinder field, see tests/physics/test_magnetics.py):
 
 * **Tip magnet** (Ø1 × 2 mm, axial, L/D = 2): the exact equivalent of a uniformly, axially magnetised
-  cylinder is two uniformly charged end discs with surface charge density ±M (M = Br/µ0). Each disc is
-  integrated with a 7-point rule (centre weight 1/4, six points at radius R·√(2/3) with weight 1/8
-  each), which reproduces the disc's second and fourth radial moments. A bare two-charge (Gilbert)
-  model misses the disc's extent and errs by up to 8-11 % at 3-8 mm.
-* **Robot magnet** (Ø1 × 1 mm): eight sub-dipoles at axial ±L/(2√3) and radius R/√2 (four around),
-  each with 1/8 of the moment. This reproduces the cylinder's second moments exactly in both the
-  axial (L²/12) and transverse (R²/4) directions. A single point dipole is accurate in force but errs by
-  up to 9 % in torque near alignment, where the finite size matters most.
+  cylinder is two uniformly charged end discs with surface charge density ±M (M = Br/µ0). Each disc
+  is a 5-point rule: a quarter of its charge at the centre, the rest in four equal charges on a ring
+  of radius R·√(2/3), which reproduces the disc's second and fourth radial moments (R²/2, R⁴/3);
+  the first angular term it misses is cos 4φ. A bare two-charge (Gilbert) model ignores the disc's
+  extent and errs by up to 8-11 % at 3-8 mm.
+* **Robot magnet** (Ø1 × 1 mm): two half-moment sub-dipoles on its axis at ±h. The fields here are
+  harmonic, so only the *anisotropic* part of a magnet's second moment changes its force and torque
+  (an isotropic part contracts to ∇²(m·B) = 0 and ∇ × ∇(m·B) = 0). A cylinder's second moments are
+  L²/12 along the axis and R²/4 across it, so h² = L²/12 − R²/4 reproduces them exactly with two
+  points; a flat magnet (L²/12 < R²/4) gets four points on a transverse ring of radius
+  √(2(R²/4 − L²/12)) instead. A single point dipole errs up to 9 % in torque near alignment.
 
-Against magpylib (meshed target, exact source) the model stays within ~1 % in force and torque at
-centre distances 2-8 mm over random relative poses.
+Against magpylib (meshed target, exact source) this stays within ~0.5 % in force and torque at
+centre distances 3-8 mm and ~2.5 % at 2-3 mm over random relative poses, as good as an 8-sub-dipole,
+7-point-disc rule at a sixth of the cost (80 charge-dipole pairs per step instead of 448).
 
 Conventions: a magnetic charge q (A·m) at the origin gives B = µ0 q r / (4π |r|³); the force on a
 point dipole m is F = ∇(m·B) = Gᵀ m with G[i, j] = ∂B_i/∂x_j (symmetric in free space); the torque
@@ -33,14 +37,13 @@ import numpy as np
 MU0 = 4e-7 * np.pi  # vacuum permeability, T·m/A
 _K = MU0 / (4.0 * np.pi)  # 1e-7 T·m/A
 
-# Disc quadrature (fractions of the charge, radius in units of the disc radius).
-_DISC_RING_POINTS = 6
+# Each tip face: a centre charge of weight _DISC_CENTRE_WEIGHT and _DISC_RING_POINTS equal charges on
+# a ring of radius _DISC_RING_RADIUS·R.
 _DISC_CENTRE_WEIGHT = 0.25
+_DISC_RING_POINTS = 4
 _DISC_RING_RADIUS = np.sqrt(2.0 / 3.0)
-# Robot-magnet sub-dipoles: axial offset in units of L, radial offset in units of R.
-_SUBDIPOLE_AXIAL = 1.0 / (2.0 * np.sqrt(3.0))
-_SUBDIPOLE_RADIAL = 1.0 / np.sqrt(2.0)
-_SUBDIPOLE_RING_POINTS = 4
+# Flat robot magnets (negative axial anisotropy) use this many sub-dipoles on a transverse ring.
+_FLAT_RING_POINTS = 4
 
 
 @dataclass(frozen=True)
@@ -104,54 +107,61 @@ def _perpendicular_frame(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return e1, e2
 
 
+def _ring(e1: np.ndarray, e2: np.ndarray, radius: float, n: int) -> np.ndarray:
+    """(K, n, 3) points on circles of ``radius`` spanned by the unit vectors e1, e2 (K, 3)."""
+    phi = 2.0 * np.pi * np.arange(n) / n
+    return radius * (np.cos(phi)[None, :, None] * e1[:, None, :] + np.sin(phi)[None, :, None] * e2[:, None, :])
+
+
 def tip_charges(
     tip_pos_m: np.ndarray, tip_axis: np.ndarray, magnet: CylinderMagnet = TIP_MAGNET
 ) -> tuple[np.ndarray, np.ndarray]:
     """Quadrature charges of tip magnets.
 
     tip_pos_m: (T, 3) magnet centres (m); tip_axis: (T, 3) magnetisation directions (north pole side).
-    Returns positions (T·14, 3) in m and charges (T·14,) in A·m (north face positive).
+    Returns positions (T·10, 3) in m and charges (T·10,) in A·m (north face positive), per tip the
+    five north-face charges (centre first) then the five south-face ones.
     """
     pos = np.atleast_2d(np.asarray(tip_pos_m, dtype=float))
     axis = _unit(np.atleast_2d(tip_axis))
     e1, e2 = _perpendicular_frame(axis)
-    phi = 2.0 * np.pi * np.arange(_DISC_RING_POINTS) / _DISC_RING_POINTS
-    ring = _DISC_RING_RADIUS * magnet.radius_m * (
-        np.cos(phi)[None, :, None] * e1[:, None, :] + np.sin(phi)[None, :, None] * e2[:, None, :]
-    )  # (T, 6, 3)
-    disc = np.concatenate([np.zeros_like(ring[:, :1]), ring], axis=1)  # (T, 7, 3)
-    weights = np.concatenate(
-        [[_DISC_CENTRE_WEIGHT], np.full(_DISC_RING_POINTS, (1 - _DISC_CENTRE_WEIGHT) / _DISC_RING_POINTS)]
-    )
+    ring = _ring(e1, e2, _DISC_RING_RADIUS * magnet.radius_m, _DISC_RING_POINTS)  # (T, 4, 3)
+    disc = np.concatenate([np.zeros_like(ring[:, :1]), ring], axis=1)  # (T, 5, 3)
     half = 0.5 * magnet.length_m * axis[:, None, :]
     north = pos[:, None, :] + half + disc
     south = pos[:, None, :] - half + disc
-    q = magnet.face_charge_Am * weights
+    ring_weight = (1.0 - _DISC_CENTRE_WEIGHT) / _DISC_RING_POINTS
+    q = magnet.face_charge_Am * np.concatenate([[_DISC_CENTRE_WEIGHT], np.full(_DISC_RING_POINTS, ring_weight)])
     charges_pos = np.concatenate([north, south], axis=1).reshape(-1, 3)
     charges_q = np.tile(np.concatenate([q, -q]), len(pos))
     return charges_pos, charges_q
 
 
+def subdipole_layout(magnet: CylinderMagnet) -> tuple[float, float, int]:
+    """(axial offset m, ring radius m, count) of the sub-dipoles standing for one robot magnet."""
+    anisotropy = magnet.length_m**2 / 12.0 - magnet.radius_m**2 / 4.0  # m², axial minus transverse
+    if anisotropy >= 0.0:
+        return float(np.sqrt(anisotropy)), 0.0, 2
+    return 0.0, float(np.sqrt(-2.0 * anisotropy)), _FLAT_RING_POINTS
+
+
 def magnet_subdipoles(
     magnet_pos_m: np.ndarray, magnet_axis: np.ndarray, magnet: CylinderMagnet = ROBOT_MAGNET
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Sub-dipoles standing for each robot magnet.
+    """Sub-dipoles standing for each robot magnet (see the module docstring).
 
     magnet_pos_m: (K, 3) centres (m); magnet_axis: (K, 3) magnetisation directions.
-    Returns positions (K, 8, 3) in m and moments (K, 8, 3) in A·m².
+    Returns positions (K, S, 3) in m and moments (K, S, 3) in A·m², S = 2 (or 4 for flat magnets).
     """
     pos = np.atleast_2d(np.asarray(magnet_pos_m, dtype=float))
     axis = _unit(np.atleast_2d(magnet_axis))
-    e1, e2 = _perpendicular_frame(axis)
-    phi = 2.0 * np.pi * np.arange(_SUBDIPOLE_RING_POINTS) / _SUBDIPOLE_RING_POINTS
-    radial = _SUBDIPOLE_RADIAL * magnet.radius_m * (
-        np.cos(phi)[None, :, None] * e1[:, None, :] + np.sin(phi)[None, :, None] * e2[:, None, :]
-    )  # (K, 4, 3)
-    axial = _SUBDIPOLE_AXIAL * magnet.length_m * axis[:, None, :]  # (K, 1, 3)
-    points = pos[:, None, :] + np.concatenate([radial + axial, radial - axial], axis=1)
-    n_sub = 2 * _SUBDIPOLE_RING_POINTS
+    axial, radius, n_sub = subdipole_layout(magnet)
+    if radius == 0.0:
+        offsets = np.stack([axial * axis, -axial * axis], axis=1)  # (K, 2, 3)
+    else:
+        offsets = _ring(*_perpendicular_frame(axis), radius, n_sub)
     moments = np.repeat((magnet.moment_Am2 / n_sub) * axis[:, None, :], n_sub, axis=1)
-    return points, moments
+    return pos[:, None, :] + offsets, moments
 
 
 def charge_field_and_gradient(
@@ -170,9 +180,11 @@ def charge_field_and_gradient(
     return b, g
 
 
-def tip_field(tip_pos_m: np.ndarray, tip_axis: np.ndarray, points_m: np.ndarray) -> np.ndarray:
+def tip_field(
+    tip_pos_m: np.ndarray, tip_axis: np.ndarray, points_m: np.ndarray, magnet: CylinderMagnet = TIP_MAGNET
+) -> np.ndarray:
     """Flux density (P, 3) in T of all tip magnets at the given points (m)."""
-    cpos, cq = tip_charges(tip_pos_m, tip_axis)
+    cpos, cq = tip_charges(tip_pos_m, tip_axis, magnet)
     return charge_field_and_gradient(cpos, cq, np.atleast_2d(points_m))[0]
 
 
@@ -227,6 +239,8 @@ def wrench_on_tips(
     magnet_pos_m: np.ndarray,
     magnet_axis: np.ndarray,
     origin_m: np.ndarray | None = None,
+    tip_magnet: CylinderMagnet = TIP_MAGNET,
+    robot_magnet: CylinderMagnet = ROBOT_MAGNET,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Reaction on the tips: total force (3,) N and torque (3,) N·m about ``origin_m`` (default 0).
 
@@ -234,8 +248,8 @@ def wrench_on_tips(
     tips' charges, F = q·B), so Newton's third law checks the two code paths against each other.
     """
     origin = np.zeros(3) if origin_m is None else np.asarray(origin_m, dtype=float)
-    cpos, cq = tip_charges(tip_pos_m, tip_axis)
-    sub_pos, sub_m = magnet_subdipoles(magnet_pos_m, magnet_axis)
+    cpos, cq = tip_charges(tip_pos_m, tip_axis, tip_magnet)
+    sub_pos, sub_m = magnet_subdipoles(magnet_pos_m, magnet_axis, robot_magnet)
     b = dipole_field(sub_pos.reshape(-1, 3), sub_m.reshape(-1, 3), cpos)
     f = cq[:, None] * b
     return f.sum(axis=0), np.cross(cpos - origin, f).sum(axis=0)

@@ -36,6 +36,11 @@ MAGNETICS_MODES = ("auto", "plugin", "python")
 OFF_LID_GAP_MM = 0.05
 # Largest jump of a tip between two mocap updates in the compiled path (mm).
 MAX_TIP_JUMP_MM = 0.002
+# Above this much motion of the robot per step (mm), steps are split in REFINE substeps.
+FAST_STEP_MM = 0.005
+REFINE = 4
+# The compiled path checks the robot's speed at least this often (steps).
+CHECK_EVERY_STEPS = 2
 
 
 class PhysicsError(RuntimeError):
@@ -114,6 +119,9 @@ class Twin:
         self.tip_mocap = np.array([m.body_mocapid[name2id(m, mujoco.mjtObj.mjOBJ_BODY, b)] for b in TIP_BODIES])
         self.tip_sites = np.array([name2id(m, mujoco.mjtObj.mjOBJ_SITE, s) for s in TIP_SITES])
         self.magnet_sites = np.array([name2id(m, mujoco.mjtObj.mjOBJ_SITE, s) for s in ROBOT_MAGNET_SITES])
+        jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "robot_x")
+        self._dof_first, self._ndof = int(m.jnt_dofadr[jid]), (4 if self.kind == "planar" else 6)
+        self._half_length_mm = 0.5 * self.config.robot.length_mm
         self.qpos_adr = {
             j: m.jnt_qposadr[name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"robot_{j}")]
             for j in ("x", "y", "z", "yaw" if self.kind == "planar" else "ball")
@@ -221,31 +229,67 @@ class Twin:
         self.step(np.zeros((2, 4)), duration_s)
 
     def advance(self, tips_from_mm: np.ndarray, tips_to_mm: np.ndarray, n_steps: int) -> None:
-        """Integrate ``n_steps`` physics steps while the tips move linearly between two positions."""
+        """Integrate ``n_steps`` physics steps while the tips move linearly between two positions.
+
+        The tips move in chunks of steps, each chunk at its mid-point position, small enough that no
+        tip jumps more than MAX_TIP_JUMP_MM (a 2 µm jump changes the trap force by ~30 µN of
+        ~10 mN); the mocap update then costs Python time once per chunk, not per step. (The Python
+        magnetics path steps one at a time anyway.)
+
+        Snap events (the robot flung by the magnets at up to ~0.5 m/s) would cross 0.25 mm per step;
+        while any point of the robot moves faster than FAST_STEP_MM per step, each step is split
+        into REFINE substeps with the contact time constant shortened alike, so walls stay stiff.
+        Ordinary motion (≤ 5 mm/s) never triggers it.
+        """
         m, d = self.model, self.data
         mocap = self.tip_mocap
         tips_from_mm = np.asarray(tips_from_mm, dtype=float)
         delta = (np.asarray(tips_to_mm) - tips_from_mm) / n_steps
+        per_step = float(np.abs(delta).max())
+        # Chunks are also short enough that a snap is caught within CHECK_EVERY_STEPS steps.
+        chunk = CHECK_EVERY_STEPS if per_step == 0 else max(1, min(CHECK_EVERY_STEPS, int(MAX_TIP_JUMP_MM / per_step)))
+        dt = self.timestep_s
+        done = 0
+        while done < n_steps:
+            fast = self._robot_surface_speed() * dt > FAST_STEP_MM
+            k = 1 if fast else min(chunk, n_steps - done)
+            d.mocap_pos[mocap] = tips_from_mm + (done + 0.5 * (k + 1)) * delta
+            if fast:
+                self._refined_step()
+            else:
+                self._steps(k)
+            done += k
+        d.mocap_pos[mocap] = tips_from_mm + n_steps * delta
+        self._check_health()
+
+    def _steps(self, k: int) -> None:
+        m, d = self.model, self.data
         if self.magnetics_mode == "python":
-            for k in range(1, n_steps + 1):
-                d.mocap_pos[mocap] = tips_from_mm + k * delta
+            for _ in range(k):
                 mujoco.mj_step1(m, d)
                 self._apply_python_wrench()
                 mujoco.mj_step2(m, d)
         else:
-            # The tips move in chunks of steps, each at the chunk's mid-point, small enough that no
-            # tip jumps more than MAX_TIP_JUMP_MM (a 2 µm jump changes the trap force by ~30 µN of
-            # ~10 mN); still, the mocap update costs Python time only once per chunk.
-            per_step = float(np.abs(delta).max())
-            chunk = n_steps if per_step == 0 else max(1, min(n_steps, int(MAX_TIP_JUMP_MM / per_step)))
-            done = 0
-            while done < n_steps:
-                k = min(chunk, n_steps - done)
-                d.mocap_pos[mocap] = tips_from_mm + (done + 0.5 * (k + 1)) * delta
-                mujoco.mj_step(m, d, k)
-                done += k
-            d.mocap_pos[mocap] = tips_from_mm + n_steps * delta
-        self._check_health()
+            mujoco.mj_step(m, d, k)
+
+    def _refined_step(self) -> None:
+        """One timestep as REFINE substeps, with the contacts' time constant scaled with the step."""
+        m = self.model
+        dt, solref = m.opt.timestep, m.geom_solref[:, 0].copy()
+        m.opt.timestep = dt / REFINE
+        m.geom_solref[:, 0] = solref / REFINE
+        try:
+            self._steps(REFINE)
+        finally:
+            m.opt.timestep = dt
+            m.geom_solref[:, 0] = solref
+
+    def _robot_surface_speed(self) -> float:
+        """Upper bound (mm/s) on the speed of any point of the robot: centre speed plus spin times
+        half-length (plain floats: this runs every few physics steps)."""
+        v = self.data.qvel[self._dof_first : self._dof_first + self._ndof].tolist()
+        spin = math.sqrt(sum(w * w for w in v[3:]))
+        return math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) + spin * self._half_length_mm
 
     def _site_frames(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         d = self.data

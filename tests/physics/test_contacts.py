@@ -56,11 +56,10 @@ def test_lid_holds_the_magnetic_pull(straight_phantom):
 
 
 def _fuzz(phantom, seconds, seed):
-    """Tips follow a smooth random path over the phantom, dragging the robot into every wall.
+    """Tips follow a smooth random path over the phantom, dragging the robot into every wall; random
+    headings also flip the anti-parallel robot and fling it off the lid at up to ~0.5 m/s.
 
-    Returns the worst surface clearance (mm) while the robot rides the lid, the worst while it is
-    off the lid (random headings flip the anti-parallel robot and snap it off at up to ~65 mm/s),
-    and the number of control steps in wall contact.
+    Returns the worst surface clearance (mm) and the number of control steps in wall contact.
     """
     rng = np.random.default_rng(seed)
     twin = Twin(phantom)
@@ -69,7 +68,7 @@ def _fuzz(phantom, seconds, seed):
     freqs = rng.uniform(0.02, 0.3, size=(3, 4))  # Hz: centre x, centre y, heading
     phases = rng.uniform(0, 2 * math.pi, size=(3, 4))
     dt = 0.02
-    worst_on, worst_off, contacts = math.inf, math.inf, 0
+    worst, contacts = math.inf, 0
     for k in range(int(seconds / dt)):
         t = k * dt
         waves = np.sin(2 * math.pi * freqs * t + phases).mean(axis=1) * 1.6  # ≈ [-1, 1]
@@ -78,32 +77,21 @@ def _fuzz(phantom, seconds, seed):
         tips = twin.trap_tip_positions([centre[0], centre[1], heading])
         tips[:, 2] += 0.5 * (1 + math.sin(0.7 * t))  # bob the tips up and down too
         move_tips_to(twin, tips, dt)  # raises PhysicsError on NaN or any MuJoCo warning
-        clearance = twin.wall_clearance_mm()
-        if twin.off_lid():
-            worst_off = min(worst_off, clearance)
-        else:
-            worst_on = min(worst_on, clearance)
+        worst = min(worst, twin.wall_clearance_mm())
         contacts += twin.wall_contacts() > 0
         assert np.all(np.isfinite(twin.data.qpos))
-    return worst_on, worst_off, contacts
-
-
-# Measured worst off-lid (snap) penetration over seeds 1-3: 0.062 mm (seed 1). The issue asks for
-# 0.05 mm everywhere; riding the lid it holds, during snap impacts it does not, and this bound says
-# so instead of hiding it.
-SNAP_BOUND_MM = -0.08
+    return worst, contacts
 
 
 def test_fuzz_robot_never_leaves_the_lumen(tree_phantom):
-    worst_on, worst_off, contacts = _fuzz(tree_phantom, seconds=40.0, seed=1)
+    # Measured worst over seeds 1-6 (40 s each): -0.021 mm.
+    worst, contacts = _fuzz(tree_phantom, seconds=40.0, seed=1)
     assert contacts > 50  # the fuzz really drives the robot into the walls
-    assert worst_on >= -0.05
-    assert worst_off >= SNAP_BOUND_MM
+    assert worst >= -0.05
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", range(2, 8))
 def test_fuzz_long(tree_phantom, seed):
-    worst_on, worst_off, _ = _fuzz(tree_phantom, seconds=300.0, seed=seed)
-    assert worst_on >= -0.05
-    assert worst_off >= SNAP_BOUND_MM
+    worst, _ = _fuzz(tree_phantom, seconds=300.0, seed=seed)
+    assert worst >= -0.05
