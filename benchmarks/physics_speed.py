@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 
 from bicast_sim.phantom import Phantom
+from bicast_sim.physics.manoeuvres import follow_route, move_tips_to
 from bicast_sim.physics.twin import Twin
 from bicast_sim.resources import data_path
 
@@ -51,22 +52,42 @@ def main() -> None:
     def with_plugin(n):
         mujoco.mj_step(plugin.model, plugin.data, n)
 
-    def twin_loop(n):  # what the environment does: 30 Hz commands, tips moved every step
+    def pushing(n):  # 30 Hz commands that drag the robot along a wall (refined steps)
         control = round(1 / 30 / dt)
         for _ in range(max(1, n // control)):
             plugin.step(moving, control * dt)
 
+    # The tip path of the scripted follower along route A, recorded once (untimed), then replayed
+    # through Twin.step: what an environment does at 30 Hz without the follower's own logging.
+    reset(plugin)
+    route_tips = np.asarray(follow_route(plugin, "A", speed_mm_s=1.0, max_time_s=30.0).tips_mm)
+
+    def navigating(n):
+        control_dt = round(1 / 30 / dt) * dt
+        for tips in route_tips[1 : 1 + max(1, round(n * dt / control_dt))]:
+            move_tips_to(plugin, tips, control_dt)
+
     def python_reference(n):
         python.advance(python.tips_mm(), python.tips_mm(), n)
 
-    variants = {"bare mj_step": bare, "plugin mj_step": with_plugin, "plugin Twin.step @30 Hz": twin_loop, "Python reference": python_reference}
+    variants = {
+        "bare mj_step": bare,
+        "plugin mj_step": with_plugin,
+        "Twin.step, navigating": navigating,
+        "Twin.step, along a wall": pushing,
+        "Python reference": python_reference,
+    }
     results: dict[str, list[float]] = {k: [] for k in variants}
     for _ in range(args.repeats):
         for name, fn in variants.items():
             reset(python)
             reset(plugin)
             steps = args.steps if name != "Python reference" else max(500, args.steps // 20)
-            results[name].append(_steps_per_s(fn, steps))
+            start = plugin.time_s if fn in (navigating, pushing) else None
+            rate = _steps_per_s(fn, steps)
+            if start is not None:  # the follower may stop early at its goal: count what it ran
+                rate *= (plugin.time_s - start) / (steps * dt)
+            results[name].append(rate)
 
     print(f"phantom {phantom.spec.name!r}: {plugin.model.ngeom} geoms, dt {dt * 1e3:g} ms, "
           f"{args.repeats} repeats, median of each; {platform.processor() or platform.machine()}, "
@@ -74,7 +95,7 @@ def main() -> None:
     base = np.median(results["bare mj_step"])
     for name, values in results.items():
         rate = float(np.median(values))
-        print(f"  {name:26s} {rate:9.0f} steps/s   {rate / base:5.2f}x bare   {rate * dt:6.1f}x real time")
+        print(f"  {name:24s} {rate:9.0f} steps/s   {rate / base:5.2f}x bare   {rate * dt:6.1f}x real time")
 
 
 if __name__ == "__main__":

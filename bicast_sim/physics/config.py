@@ -143,9 +143,10 @@ class ContactConfig:
 
     MuJoCo's default solref 0.02 lets 1 mN push 1.4 mm into a wall. A time constant of two timesteps,
     critically damped, with impedance 0.95-0.99 over a 1 µm ramp keeps a 10 mN push into a wall to
-    < 1 µm at a 0.5 ms step (tests/physics/test_contacts.py). Measured while choosing: at a 1 ms step
-    every impedance tried (0.9-0.999, ramps 1e-5-1e-2 mm, damping ratio 1-3) chattered against the
-    wall under 10 mN, reaching 0.1-0.2 mm; the notes' (0.99, 0.999, 1e-5) chatters at 0.5 ms too.
+    < 1 µm at a 0.5 ms step, the step used while touching a wall (RefinementConfig). Measured while
+    choosing: at a 1 ms step every impedance tried (0.9-0.999, ramps 1e-5-1e-2 mm, damping ratio 1-3)
+    chattered against a wall under 10 mN, reaching 0.1-0.2 mm; the notes' (0.99, 0.999, 1e-5)
+    chatters at 0.5 ms too.
     """
 
     friction: float = 0.2  # resin on resin, lubricated by the oil (µ ≤ 0.3 keeps the trap, notes)
@@ -160,6 +161,27 @@ class ContactConfig:
 
 
 @dataclass(frozen=True)
+class RefinementConfig:
+    """When a physics step is split into shorter substeps (with the contact time constant shortened
+    alike), so that contacts stay stiff.
+
+    Measured while choosing (tests/physics/test_contacts.py): a 14.7 mg robot pushed into a side wall
+    with 10 mN chatters 0.1-0.2 mm deep at a 1 ms step whatever the contact impedance, and holds to
+    < 1 µm at 0.5 ms; a snap (the robot flung at up to ~0.5 m/s) crosses 0.1 mm per 0.2 ms, so it
+    gets 0.125 ms. Free motion along the lid is stiff at 1 ms and keeps the base step.
+    """
+
+    wall_contact_timestep_s: float = 5e-4  # while the robot touches a side wall
+    fast_timestep_s: float = 1.25e-4  # while any point of the robot moves faster than below
+    fast_speed_mm_s: float = 10.0  # twice the manipulators' speed limit: only snaps exceed it
+    # ... or while the robot hangs this far below the lid (mm): a snap can start within one step.
+    off_lid_mm: float = 0.01
+
+    def __post_init__(self) -> None:
+        _check_positive(self, "wall_contact_timestep_s", "fast_timestep_s", "fast_speed_mm_s", "off_lid_mm")
+
+
+@dataclass(frozen=True)
 class TwinConfig:
     """Everything the model builder needs besides the phantom."""
 
@@ -170,11 +192,11 @@ class TwinConfig:
     tip_magnet: CylinderMagnet = TIP_MAGNET
     manipulator: ManipulatorConfig = field(default_factory=ManipulatorConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)
-    # Physics timesteps (s). Planar: the magnetic trap (k ≈ 14 N/m against drag 0.02 N·s/m) alone
-    # would allow explicit magnetics up to dt ≈ 2.8 ms, but a 14.7 mg robot pushed into a wall with
-    # 10 mN needs 0.5 ms for the contact to stay stiff (see ContactConfig). The 6-DOF model tilts and
-    # needs 0.1 ms.
-    planar_timestep_s: float = 5e-4
+    refinement: RefinementConfig = field(default_factory=lambda: RefinementConfig())
+    # Base physics timesteps (s). Planar: the magnetic trap (k ≈ 14 N/m against drag 0.02 N·s/m)
+    # allows explicit magnetics up to dt ≈ 2.8 ms and the lid contact is stiff at 1 ms; wall
+    # contacts and snaps are refined (RefinementConfig). The 6-DOF model tilts and needs 0.1 ms.
+    planar_timestep_s: float = 1e-3
     free_timestep_s: float = 1e-4
 
     def __post_init__(self) -> None:

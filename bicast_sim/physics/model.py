@@ -48,6 +48,10 @@ SHAFT_RGBA = (0.35, 0.35, 0.4, 1.0)
 ROBOT_MAGNET_SITES = ("robot_magnet_head", "robot_magnet_tail")
 TIP_SITES = tuple(f"tip_{arm}_magnet" for arm in ARMS)
 TIP_BODIES = tuple(f"tip_{arm}" for arm in ARMS)
+# Contact counters: robot against anything static, against the lid, against the floor. Their
+# difference counts side-wall contacts from plain sensordata reads (Twin refines its steps then).
+# (The walls stay geoms of the world body: on a static body of their own the broadphase cost 12x.)
+CONTACT_COUNTERS = {"robot_static_contacts": ("body", "world"), "robot_lid_contacts": ("geom", "lid"), "robot_floor_contacts": ("geom", "floor")}
 
 
 def _quat_z_to(direction: np.ndarray) -> np.ndarray:
@@ -114,6 +118,7 @@ def build_spec(phantom, config: TwinConfig | None = None, kind: str = "planar", 
     _add_robot(spec, config, kind, dt)
     _add_tips(spec, phantom, config)
     _add_cameras_and_lights(spec, phantom, config)
+    _add_contact_counters(spec)
     if magnet_plugin:
         from bicast_sim.physics import plugin
 
@@ -288,6 +293,19 @@ def _add_tips(spec: mujoco.MjSpec, phantom, config: TwinConfig) -> None:
             size=[0.5 * man.shaft_diameter_mm, 0, 0],
             rgba=SHAFT_RGBA,
             **_NO_COLLISION,
+        )
+
+
+def _add_contact_counters(spec: mujoco.MjSpec) -> None:
+    for name, (kind, other) in CONTACT_COUNTERS.items():
+        spec.add_sensor(
+            name=name,
+            type=mujoco.mjtSensor.mjSENS_CONTACT,
+            objtype=mujoco.mjtObj.mjOBJ_GEOM,
+            objname="robot_body",
+            reftype=mujoco.mjtObj.mjOBJ_BODY if kind == "body" else mujoco.mjtObj.mjOBJ_GEOM,
+            refname=other,
+            intprm=[1, 0, 1],  # data "found" (the number of matching contacts), no reduction, one slot
         )
 
 

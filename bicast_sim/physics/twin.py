@@ -24,6 +24,7 @@ from bicast_sim.physics.model import (
     ROBOT_MAGNET_SITES,
     TIP_BODIES,
     TIP_SITES,
+    CONTACT_COUNTERS,
     build_spec,
     robot_physics,
     tip_home_positions,
@@ -35,11 +36,8 @@ MAGNETICS_MODES = ("auto", "plugin", "python")
 # The robot counts as off the lid when its top is this far below the lid's underside (mm).
 OFF_LID_GAP_MM = 0.05
 # Largest jump of a tip between two mocap updates in the compiled path (mm).
-MAX_TIP_JUMP_MM = 0.002
-# Above this much motion of the robot per step (mm), steps are split in REFINE substeps.
-FAST_STEP_MM = 0.005
-REFINE = 4
-# The compiled path checks the robot's speed at least this often (steps).
+MAX_TIP_JUMP_MM = 0.005
+# The compiled path re-checks the robot's speed and contacts at least this often (steps).
 CHECK_EVERY_STEPS = 2
 
 
@@ -120,8 +118,14 @@ class Twin:
         self.tip_sites = np.array([name2id(m, mujoco.mjtObj.mjOBJ_SITE, s) for s in TIP_SITES])
         self.magnet_sites = np.array([name2id(m, mujoco.mjtObj.mjOBJ_SITE, s) for s in ROBOT_MAGNET_SITES])
         jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "robot_x")
+        self._contact_counter_adr = np.array([m.sensor_adr[name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, s)] for s in CONTACT_COUNTERS])
+        self._z_adr = int(m.jnt_qposadr[name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "robot_z")])
         self._dof_first, self._ndof = int(m.jnt_dofadr[jid]), (4 if self.kind == "planar" else 6)
         self._half_length_mm = 0.5 * self.config.robot.length_mm
+        ref, dt = self.config.refinement, float(m.opt.timestep)
+        self._wall_substeps = max(1, math.ceil(dt / ref.wall_contact_timestep_s - 1e-9))
+        self._fast_substeps = max(1, math.ceil(dt / ref.fast_timestep_s - 1e-9))
+        self._fast_speed, self._off_lid_z = ref.fast_speed_mm_s, -ref.off_lid_mm
         self.qpos_adr = {
             j: m.jnt_qposadr[name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"robot_{j}")]
             for j in ("x", "y", "z", "yaw" if self.kind == "planar" else "ball")
@@ -232,35 +236,46 @@ class Twin:
         """Integrate ``n_steps`` physics steps while the tips move linearly between two positions.
 
         The tips move in chunks of steps, each chunk at its mid-point position, small enough that no
-        tip jumps more than MAX_TIP_JUMP_MM (a 2 µm jump changes the trap force by ~30 µN of
-        ~10 mN); the mocap update then costs Python time once per chunk, not per step. (The Python
-        magnetics path steps one at a time anyway.)
+        tip jumps more than MAX_TIP_JUMP_MM (the tip is then within 2.5 µm of its straight path; a
+        2.5 µm offset changes the lateral trap force by ~15 µN against the 10 mN hold-on force); the
+        mocap update then costs Python time once per chunk, not per step.
 
-        Snap events (the robot flung by the magnets at up to ~0.5 m/s) would cross 0.25 mm per step;
-        while any point of the robot moves faster than FAST_STEP_MM per step, each step is split
-        into REFINE substeps with the contact time constant shortened alike, so walls stay stiff.
-        Ordinary motion (≤ 5 mm/s) never triggers it.
+        Adaptive refinement (``TwinConfig.refinement``): while the robot touches a side wall, or
+        while any point of it moves fast (a snap, up to ~0.5 m/s), each step is split into substeps
+        with the contacts' time constant shortened alike, so walls stay stiff; free motion along the
+        lid keeps the long base step.
         """
-        m, d = self.model, self.data
+        d = self.data
         mocap = self.tip_mocap
-        tips_from_mm = np.asarray(tips_from_mm, dtype=float)
-        delta = (np.asarray(tips_to_mm) - tips_from_mm) / n_steps
+        start = np.asarray(tips_from_mm, dtype=float)
+        delta = (np.asarray(tips_to_mm) - start) / n_steps
         per_step = float(np.abs(delta).max())
-        # Chunks are also short enough that a snap is caught within CHECK_EVERY_STEPS steps.
         chunk = CHECK_EVERY_STEPS if per_step == 0 else max(1, min(CHECK_EVERY_STEPS, int(MAX_TIP_JUMP_MM / per_step)))
-        dt = self.timestep_s
-        done = 0
-        while done < n_steps:
-            fast = self._robot_surface_speed() * dt > FAST_STEP_MM
-            k = 1 if fast else min(chunk, n_steps - done)
-            d.mocap_pos[mocap] = tips_from_mm + (done + 0.5 * (k + 1)) * delta
-            if fast:
-                self._refined_step()
+        # Mid-points of every chunk, computed at once (this loop is the simulator's hot path).
+        bounds = list(range(0, n_steps, chunk)) + [n_steps]
+        mids = start + (np.add(bounds[:-1], bounds[1:]) * 0.5 + 0.5)[:, None, None] * delta
+        for i in range(len(bounds) - 1):
+            k = bounds[i + 1] - bounds[i]
+            d.mocap_pos[mocap] = mids[i]
+            substeps = self._substeps_needed()
+            if substeps > 1:
+                self._refined_steps(k, substeps)
             else:
                 self._steps(k)
-            done += k
-        d.mocap_pos[mocap] = tips_from_mm + n_steps * delta
+        d.mocap_pos[mocap] = start + n_steps * delta
         self._check_health()
+
+    def _substeps_needed(self) -> int:
+        """1, or how many substeps the next step needs (see ``advance``), from plain float reads."""
+        d = self.data
+        v = d.qvel[self._dof_first : self._dof_first + self._ndof].tolist()
+        speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+        speed += math.sqrt(sum(w * w for w in v[3:])) * self._half_length_mm  # spin × half-length
+        # Off the lid nothing holds the robot against the tips' pull: snaps start there.
+        if speed > self._fast_speed or d.qpos[self._z_adr] < self._off_lid_z:
+            return self._fast_substeps
+        static, lid, floor = d.sensordata[self._contact_counter_adr].tolist()
+        return self._wall_substeps if static > lid + floor else 1
 
     def _steps(self, k: int) -> None:
         m, d = self.model, self.data
@@ -272,24 +287,17 @@ class Twin:
         else:
             mujoco.mj_step(m, d, k)
 
-    def _refined_step(self) -> None:
-        """One timestep as REFINE substeps, with the contacts' time constant scaled with the step."""
+    def _refined_steps(self, k: int, substeps: int) -> None:
+        """``k`` timesteps as ``substeps`` substeps each, the contacts' time constant scaled alike."""
         m = self.model
         dt, solref = m.opt.timestep, m.geom_solref[:, 0].copy()
-        m.opt.timestep = dt / REFINE
-        m.geom_solref[:, 0] = solref / REFINE
+        m.opt.timestep = dt / substeps
+        m.geom_solref[:, 0] = solref / substeps
         try:
-            self._steps(REFINE)
+            self._steps(k * substeps)
         finally:
             m.opt.timestep = dt
             m.geom_solref[:, 0] = solref
-
-    def _robot_surface_speed(self) -> float:
-        """Upper bound (mm/s) on the speed of any point of the robot: centre speed plus spin times
-        half-length (plain floats: this runs every few physics steps)."""
-        v = self.data.qvel[self._dof_first : self._dof_first + self._ndof].tolist()
-        spin = math.sqrt(sum(w * w for w in v[3:]))
-        return math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) + spin * self._half_length_mm
 
     def _site_frames(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         d = self.data

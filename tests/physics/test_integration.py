@@ -15,15 +15,16 @@ GOLDEN = Path(__file__).parent / "golden"
 
 
 def test_timestep_convergence(straight_phantom):
-    finals = {}
-    for dt in (5e-4, 2.5e-4, 1.25e-4):
+    steps = (1e-3, 5e-4, 2.5e-4, 1.25e-4)
+    poses = {}
+    for dt in steps:
         twin = Twin(straight_phantom, TwinConfig(planar_timestep_s=dt))
-        poses, _ = straight_manoeuvre(twin, duration_s=3.0)
-        finals[dt] = poses
-    err_coarse = np.abs(finals[5e-4] - finals[1.25e-4])[:, :2].max()
-    err_mid = np.abs(finals[2.5e-4] - finals[1.25e-4])[:, :2].max()
-    assert err_coarse < 0.01  # mm, along the whole trajectory
-    assert err_mid <= err_coarse
+        poses[dt], _ = straight_manoeuvre(twin, duration_s=3.0)
+    errors = [np.abs(poses[dt] - poses[steps[-1]])[:, :2].max() for dt in steps[:-1]]
+    # Measured: 0.015, 0.0045, 0.0013 mm. The production step (1 ms) errs by about one microscope
+    # pixel (12.5 µm at 1600 px over 20 mm) along the whole trajectory, and halving it helps > 2x.
+    assert errors[0] < 0.02
+    assert errors[0] > 2 * errors[1] > 4 * errors[2]
 
 
 def _random_commands(seed, n=40):
@@ -91,7 +92,7 @@ def test_model_has_no_warnings_and_the_expected_parts(tree_phantom):
         assert all(w.number == 0 for w in twin.data.warning)
         assert twin.model.nmocap == 2
         assert twin.wall_geom_range[1] - twin.wall_geom_range[0] > 50  # one box per lumen edge
-        assert twin.model.opt.timestep == (5e-4 if kind == "planar" else 1e-4)
+        assert twin.model.opt.timestep == (1e-3 if kind == "planar" else 1e-4)
 
 
 # ----------------------------------------------------------------------------- golden trajectories
