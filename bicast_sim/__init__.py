@@ -1,8 +1,17 @@
 """bicast-sim: a MuJoCo digital twin of bimanual magnetic millirobot micromanipulation (Bi-CAST).
 
-Layers (dependency direction physics → envs → control/operators → study):
+Layers (dependency direction physics → env → control/operators → study):
 - ``bicast_sim.phantom``: phantom files, lumen geometry, masks, centerline graph, wall distance.
 - ``bicast_sim.physics``: magnetics, platform and robot model (MjSpec), the simulator.
+- ``bicast_sim.render``: the offscreen microscope and its segmentation, episode videos.
+- ``bicast_sim.env``: gymnasium environments (``BiCAST/Navigate-v0``), registered on import.
 """
 
+import gymnasium as _gym
+
 __version__ = "0.1.0"
+
+NAVIGATE_ID = "BiCAST/Navigate-v0"
+
+if NAVIGATE_ID not in _gym.registry:
+    _gym.register(id=NAVIGATE_ID, entry_point="bicast_sim.env.navigate:NavigateEnv")

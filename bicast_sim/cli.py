@@ -1,7 +1,8 @@
 """The ``bicast`` command line.
 
     bicast demo                       # drive the robot along the route to target A and report
-    bicast demo --target C --speed 0.8 --phantom envs/vascular_tree.toml
+    bicast demo --target C --speed 0.8 --phantom envs/vascular_tree.toml --save-actions c.npy
+    bicast render --task C --actions c.npy --out c.mp4 --masks   # replay the actions offscreen
 """
 
 from __future__ import annotations
@@ -51,7 +52,37 @@ def cmd_demo(args: argparse.Namespace) -> int:
     print(f"  magnetic pull onto the lid {a['vertical_force_uN'].min() / 1e3:.1f}-{a['vertical_force_uN'].max() / 1e3:.1f} mN, "
           f"|pitch torque| <= {np.abs(a['pitch_torque_uNmm']).max():.0f} uN*mm, "
           f"{'stayed on the lid' if not twin.off_lid() else 'FELL OFF THE LID'}")
+    if args.save_actions:
+        from bicast_sim.env.actions import save_actions
+
+        path = save_actions(args.save_actions, log.actions())
+        print(f"  {len(log.actions())} control steps of commands saved to {path} "
+              f"(replay: bicast render --task {args.target} --actions {path} --out video.mp4)")
     return 0 if remaining < 0.5 else 1
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    """Replay an action file in BiCAST/Navigate-v0 and write the microscope video."""
+    from tqdm import tqdm
+
+    from bicast_sim.env.actions import load_actions
+    from bicast_sim.env.navigate import NavigateEnv
+    from bicast_sim.render.video import render_episode
+
+    actions = load_actions(args.actions)
+    env = NavigateEnv(task=args.task, phantom=args.phantom, render_mode="rgb_array", render_size=(args.width, args.height), start_noise=False)
+    try:
+        with tqdm(total=len(actions) + 1, unit="frame", desc=f"rendering {args.out}") as bar:
+            summary = render_episode(env, actions, args.out, masks=args.masks, progress=bar.update)
+    finally:
+        env.close()
+    line = (f"wrote {summary.path}: {summary.frames} frames ({summary.steps} steps at "
+            f"{env.metadata['render_fps']} Hz), {'reached the goal' if summary.success else 'goal not reached'}, "
+            f"{summary.collisions} wall contact(s)")
+    if summary.mean_occluded_fraction is not None:
+        line += f", robot {100 * summary.mean_occluded_fraction:.1f} % occluded on average"
+    print(line)
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -65,7 +96,17 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--max-time", type=float, default=60.0, help="simulated time limit, s")
     demo.add_argument("--model", choices=("planar", "free"), default="planar")
     demo.add_argument("--magnetics", choices=("auto", "plugin", "python"), default="auto")
+    demo.add_argument("--save-actions", help="write the commands as an action file (.npy or .csv) for 'bicast render'")
     demo.set_defaults(func=cmd_demo)
+    render = sub.add_parser("render", help="replay an action file offscreen and write an mp4")
+    render.add_argument("--task", default="A", help="A, B, C (1/2/3, easy/medium/hard) or a target of --phantom")
+    render.add_argument("--phantom", help=f"phantom file (.toml/.json); default envs/{DEFAULT_PHANTOM}")
+    render.add_argument("--actions", required=True, help="(T, 8) action file, .npy or .csv, mm/s")
+    render.add_argument("--out", required=True, help="output video, .mp4")
+    render.add_argument("--masks", action="store_true", help="add the robot's segmentation beside each frame")
+    render.add_argument("--width", type=int, default=1600)
+    render.add_argument("--height", type=int, default=1200)
+    render.set_defaults(func=cmd_render)
     return parser
 
 
@@ -76,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         return args.func(args)
-    except (PhantomError, KeyError, ValueError) as exc:
+    except (PhantomError, KeyError, ValueError, FileNotFoundError) as exc:
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"bicast: error: {message}", file=sys.stderr)
         return 2

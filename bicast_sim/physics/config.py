@@ -86,7 +86,7 @@ class ChannelConfig:
     depth_mm: float = 1.5  # floor to lid underside
     lid_thickness_mm: float = 1.0
     wall_thickness_mm: float = 1.0  # of each convex side-wall box, outward from the lumen edge
-    margin_mm: float = 3.0  # lid/floor overhang beyond the lumen
+    margin_mm: float = 15.0  # lid, floor and visual walls beyond the lumen: the whole field of view
 
     def __post_init__(self) -> None:
         _check_positive(self, "depth_mm", "lid_thickness_mm", "wall_thickness_mm", "margin_mm")
@@ -125,7 +125,7 @@ class ManipulatorConfig:
     speed_limit_mm_s: float = 5.0
     shaft_angle_deg: float = 45.0
     shaft_length_mm: float = 30.0  # visual length of the shaft above the magnet
-    shaft_diameter_mm: float = 1.5
+    shaft_diameter_mm: float = 1.0
     # The tip's magnet never goes lower than this above the lid's top face.
     lid_clearance_mm: float = 0.2
 

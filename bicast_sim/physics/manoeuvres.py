@@ -29,6 +29,7 @@ class ManoeuvreLog:
     wall_contact: list[bool] = field(default_factory=list)
     vertical_force_uN: list[float] = field(default_factory=list)
     pitch_torque_uNmm: list[float] = field(default_factory=list)
+    commands_mm_s: list[np.ndarray] = field(default_factory=list)  # (2, 4) per control step
 
     def record(self, twin: Twin) -> None:
         wrench = twin.magnetic_wrench()
@@ -43,6 +44,10 @@ class ManoeuvreLog:
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: np.asarray(v) for k, v in self.__dict__.items()}
 
+    def actions(self) -> np.ndarray:
+        """The commands as a (T, 8) action array (left X, Y, Z, D, right X, Y, Z, D; mm/s)."""
+        return np.asarray(self.commands_mm_s).reshape(-1, 8)
+
     @property
     def contact_events(self) -> int:
         """Number of separate wall contacts (rising edges of the contact flag)."""
@@ -55,12 +60,19 @@ class ManoeuvreLog:
         return float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
 
 
-def move_tips_to(twin: Twin, target_tips_mm: np.ndarray, duration_s: float):
-    """One control step towards ``target_tips_mm`` (2, 3) with the X, Y, Z stages (D held)."""
+def velocity_towards(twin: Twin, target_tips_mm: np.ndarray, duration_s: float) -> np.ndarray:
+    """Joint velocity (2, 4) mm/s that moves the tips towards ``target_tips_mm`` (2, 3) in
+    ``duration_s`` with the X, Y, Z stages (D held), within the speed limit."""
     delta = np.asarray(target_tips_mm) - twin.tips_mm()
+    limit = twin.config.manipulator.speed_limit_mm_s
     velocity = np.zeros((2, 4))
-    velocity[:, :3] = np.clip(delta / duration_s, -twin.config.manipulator.speed_limit_mm_s, twin.config.manipulator.speed_limit_mm_s)
-    return twin.step(velocity, duration_s)
+    velocity[:, :3] = np.clip(delta / duration_s, -limit, limit)
+    return velocity
+
+
+def move_tips_to(twin: Twin, target_tips_mm: np.ndarray, duration_s: float):
+    """One control step towards ``target_tips_mm`` (2, 3); returns the platform's CommandReport."""
+    return twin.step(velocity_towards(twin, target_tips_mm, duration_s), duration_s)
 
 
 def follow_route(
@@ -92,7 +104,9 @@ def follow_route(
         pose = twin.robot_pose()
         error = centre - pose[:2]
         tips = twin.trap_tip_positions([centre[0] + gain * error[0], centre[1] + gain * error[1], heading])
-        move_tips_to(twin, tips, control_dt_s)
+        velocity = velocity_towards(twin, tips, control_dt_s)
+        twin.step(velocity, control_dt_s)
+        log.commands_mm_s.append(velocity)
         log.record(twin)
         if np.hypot(*error) < 0.5:  # hold the reference while the robot lags behind
             s = min(s + speed_mm_s * control_dt_s, s_end + 0.5 * length)

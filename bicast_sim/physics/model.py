@@ -34,12 +34,16 @@ _TIP_BITS = dict(contype=2, conaffinity=0)
 _ROBOT_BITS = dict(contype=1, conaffinity=3)
 _NO_COLLISION = dict(contype=0, conaffinity=0)
 
-# Geom groups (what a viewer shows by default): 0 robot and tips, 1 visual phantom, 3 collision walls.
-_GROUP_VISUAL = 1
-_GROUP_COLLISION = 3
+# Geom groups: the microscope shows 0, 1, 2 and 4; its segmentation passes hide the lid (4), and for
+# the robot's full silhouette the tips and shafts (2) too. The collision walls (3) are never drawn.
+GROUP_ROBOT = 0
+GROUP_VISUAL = 1
+GROUP_TIPS = 2
+GROUP_COLLISION = 3
+GROUP_LID = 4
 
 OIL_RGBA = (0.75, 0.08, 0.08, 0.35)
-WALL_RGBA = (0.92, 0.90, 0.85, 1.0)
+WALL_RGBA = (0.86, 0.87, 0.89, 1.0)
 LID_RGBA = (0.85, 0.9, 1.0, 0.12)
 ROBOT_RGBA = (0.15, 0.15, 0.15, 1.0)
 MAGNET_RGBA = (0.6, 0.6, 0.65, 1.0)
@@ -48,6 +52,7 @@ SHAFT_RGBA = (0.35, 0.35, 0.4, 1.0)
 ROBOT_MAGNET_SITES = ("robot_magnet_head", "robot_magnet_tail")
 TIP_SITES = tuple(f"tip_{arm}_magnet" for arm in ARMS)
 TIP_BODIES = tuple(f"tip_{arm}" for arm in ARMS)
+MICROSCOPE_CAMERA = "microscope"
 # Contact counters: robot against anything static, against the lid, against the floor. Their
 # difference counts side-wall contacts from plain sensordata reads (Twin refines its steps then).
 # (The walls stay geoms of the world body: on a static body of their own the broadphase cost 12x.)
@@ -180,7 +185,7 @@ def _add_phantom(spec: mujoco.MjSpec, phantom, config: TwinConfig, dt: float) ->
             size=[box.half_length_mm, box.half_thickness_mm, wall_half_height],
             pos=[box.center_xy_mm[0], box.center_xy_mm[1], wall_z],
             quat=_quat_yaw(box.yaw_rad),
-            group=_GROUP_COLLISION,
+            group=GROUP_COLLISION,
             rgba=[0.8, 0.3, 0.3, 0.5],
             **_PHANTOM_BITS,
             **contact,
@@ -195,7 +200,7 @@ def _add_phantom(spec: mujoco.MjSpec, phantom, config: TwinConfig, dt: float) ->
         size=[hx, hy, half_lid],
         pos=[cx, cy, lid_bottom + half_lid],
         rgba=LID_RGBA,
-        group=_GROUP_VISUAL,
+        group=GROUP_LID,
         **_PHANTOM_BITS,
         **contact,
     )
@@ -205,7 +210,7 @@ def _add_phantom(spec: mujoco.MjSpec, phantom, config: TwinConfig, dt: float) ->
         size=[hx, hy, 0.5],
         pos=[cx, cy, floor_top - 0.5],
         rgba=OIL_RGBA[:3] + (1.0,),
-        group=_GROUP_VISUAL,
+        group=GROUP_VISUAL,
         **_PHANTOM_BITS,
         **contact,
     )
@@ -216,7 +221,7 @@ def _add_phantom(spec: mujoco.MjSpec, phantom, config: TwinConfig, dt: float) ->
         type=mujoco.mjtGeom.mjGEOM_MESH,
         meshname="phantom_walls",
         rgba=WALL_RGBA,
-        group=_GROUP_VISUAL,
+        group=GROUP_VISUAL,
         density=0.0,
         **_NO_COLLISION,
     )
@@ -281,6 +286,7 @@ def _add_tips(spec: mujoco.MjSpec, phantom, config: TwinConfig) -> None:
             type=mujoco.mjtGeom.mjGEOM_CYLINDER,
             size=[0.5 * tip.diameter_mm, 0.5 * tip.length_mm, 0],
             rgba=MAGNET_RGBA,
+            group=GROUP_TIPS,
             **_TIP_BITS,
         )
         body.add_site(name=site, quat=_quat_z_to(up), size=[0.2, 0, 0])
@@ -292,6 +298,7 @@ def _add_tips(spec: mujoco.MjSpec, phantom, config: TwinConfig) -> None:
             fromto=np.concatenate([top, top - man.shaft_length_mm * d]),
             size=[0.5 * man.shaft_diameter_mm, 0, 0],
             rgba=SHAFT_RGBA,
+            group=GROUP_TIPS,
             **_NO_COLLISION,
         )
 
@@ -312,6 +319,14 @@ def _add_contact_counters(spec: mujoco.MjSpec) -> None:
 def _add_cameras_and_lights(spec: mujoco.MjSpec, phantom, config: TwinConfig) -> None:
     xmin, ymin, xmax, ymax = phantom.bounds_mm
     cx, cy = 0.5 * (xmin + xmax), 0.5 * (ymin + ymax)
-    spec.worldbody.add_light(name="microscope_ring", pos=[cx, cy, 80.0], dir=[0, 0, -1], castshadow=False)
-    # Top-down microscope: looks along −z, image x = world x, image up = world y.
-    spec.worldbody.add_camera(name="microscope", pos=[cx, cy, 60.0], quat=[1.0, 0.0, 0.0, 0.0], fovy=26.0)
+    spec.worldbody.add_light(name="microscope_ring", pos=[cx, cy, 80.0], dir=[0, 0, -1], castshadow=False, diffuse=[0.7, 0.7, 0.7])
+    # Top-down microscope: looks along −z, image x = world x, image up = world y. Orthographic, like a
+    # telecentric microscope objective: one mm↔px scale over the whole field. Its field height (fovy,
+    # in mm for an orthographic camera) is set by bicast_sim.render.Microscope for each image size.
+    spec.worldbody.add_camera(
+        name=MICROSCOPE_CAMERA,
+        pos=[cx, cy, 60.0],
+        quat=[1.0, 0.0, 0.0, 0.0],
+        fovy=20.0,
+        proj=mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC,
+    )

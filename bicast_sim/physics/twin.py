@@ -274,8 +274,7 @@ class Twin:
         # Off the lid nothing holds the robot against the tips' pull: snaps start there.
         if speed > self._fast_speed or d.qpos[self._z_adr] < self._off_lid_z:
             return self._fast_substeps
-        static, lid, floor = d.sensordata[self._contact_counter_adr].tolist()
-        return self._wall_substeps if static > lid + floor else 1
+        return self._wall_substeps if self.wall_contacts() > 0 else 1
 
     def _steps(self, k: int) -> None:
         m, d = self.model, self.data
@@ -368,9 +367,10 @@ class Twin:
         return out
 
     def wall_contacts(self) -> int:
-        """Number of contact points between the robot and the side walls right now."""
-        lo, hi = self.wall_geom_range
-        return sum(1 for g, _ in self._robot_contacts() if lo <= g <= hi)
+        """Number of contact points between the robot and the side walls right now (from the
+        model's contact counters: everything static, less the lid and the floor)."""
+        static, lid, floor = self.data.sensordata[self._contact_counter_adr].tolist()
+        return int(static - lid - floor)
 
     def lid_normal_force_uN(self) -> float:
         return sum(f for g, f in self._robot_contacts() if g == self.lid_geom)

@@ -1,0 +1,270 @@
+"""``BiCAST/Navigate-v0``: steer the magnetic millirobot to a target by moving both tip magnets."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from bicast_sim.env.tasks import SUCCESS_TOLERANCE_MM, Task, resolve_task
+from bicast_sim.physics.config import TwinConfig
+from bicast_sim.physics.manipulator import ARMS, AXES
+from bicast_sim.physics.twin import Twin
+
+OBS_MODES = ("state", "pixels", "both")
+ACTION_LABELS = tuple(f"{arm}_{axis}" for arm in ARMS for axis in AXES)
+
+# Reward weights (documented in the class docstring).
+PROGRESS_PER_MM = 1.0
+CONTACT_PER_STEP = 0.05
+COLLISION_PENALTY = 1.0
+SUCCESS_BONUS = 10.0
+# Start-pose perturbation drawn at each reset: lateral offset (mm) and heading (rad), both clipped.
+START_OFFSET_SD_MM, START_OFFSET_MAX_MM = 0.15, 0.3
+START_YAW_SD_RAD, START_YAW_MAX_RAD = math.radians(3.0), math.radians(6.0)
+
+
+class NavigateEnv(gym.Env):
+    """Bring the 4 mm two-magnet robot through the oil-filled phantom to a target, with two
+    micromanipulators whose tip magnets drag it (the Bi-CAST platform, simulated in MuJoCo).
+
+    ## Action space
+    ``Box(-v, v, (8,), float32)``: velocity commands in mm/s for the X, Y, Z and D axes of the left
+    arm, then of the right arm (``ACTION_LABELS``); D moves along the arm's 45° shaft. ``v`` is the
+    platform's speed limit (5 mm/s per axis). Each command is held for one control interval. Values
+    outside the box are clipped and flagged in ``info["action_clipped"]`` (8 bools); NaN or
+    infinite values raise ``ValueError``. The stages' travel (±10 mm) and a floor 0.2 mm above the
+    lid are enforced too and flagged in ``info["platform_clipped"]``.
+
+    ## Observation space
+    A ``Dict``. With ``obs_mode="state"`` (default) or ``"both"``:
+
+    | key | shape | unit | meaning |
+    |---|---|---|---|
+    | ``robot_pose`` | (3,) | mm, mm, rad | robot centre x, y and heading (tail → head), microscope frame |
+    | ``tips`` | (2, 3) | mm | tip magnet centres, left then right |
+    | ``goal`` | (2,) | mm | goal point of the robot centre |
+    | ``wall_distance`` | (1,) | mm | signed distance from the robot's surface to the nearest side wall |
+
+    With ``obs_mode="pixels"`` or ``"both"``: ``pixels``, ``(H, W, 3) uint8``, the microscope frame at the
+    policy resolution ``image_size`` (default 224 × 224), rendered offscreen.
+
+    ## Rewards
+    ``reward = progress + contact + success``, each term also in ``info`` (``reward_progress``,
+    ``reward_contact``, ``reward_success``):
+    - progress: +1 per mm the robot centre advances along the route (its projection on the centerline);
+    - contact: −0.05 per control step in contact with a side wall, −1 for each new contact;
+    - success: +10 on the step that reaches the goal.
+
+    ## Episode end
+    Terminates on success: the robot centre within 0.75 mm of the goal point, which is the route's
+    end less half a body length and 0.5 mm (a target node is a closed channel end). Truncates after
+    ``time_limit_s`` of simulated time (default 60 s).
+
+    ## Info (every step, and after reset)
+    ``robot_pose``, ``tips`` (2 × 3 mm), ``wall_distance_mm``, ``contact`` (touching a side wall now),
+    ``collisions`` (distinct side-wall contacts so far; the lid the robot rides on is no wall),
+    ``goal_distance_mm``, ``success``, ``vertical_force_uN`` (the tips' pull onto the lid),
+    ``pitch_torque_uNmm``, ``lifted`` (the robot has dropped off the lid), ``time_s``, and after a step
+    ``action_clipped``, ``platform_clipped`` and the reward terms.
+
+    ## Arguments
+    - ``task``: "A", "B", "C" (also "1"/"2"/"3", "easy"/"medium"/"hard"), or a target of ``phantom``.
+    - ``phantom``: path of a phantom file (.toml/.json); default the paper-style tree of ``envs/``.
+    - ``model``: "planar" (fast main model) or "free" (6-DOF check model, ~10× slower).
+    - ``control_hz``: control rate (default 30, the microscope's); physics runs in substeps.
+    - ``obs_mode``: "state", "pixels" or "both"; ``image_size``: (width, height) of ``pixels``.
+    - ``render_mode``: None or "rgb_array" (the full microscope frame, ``render_size`` default 1600 × 1200).
+    - ``time_limit_s``: simulated seconds before truncation.
+    - ``start_noise``: perturb the start pose at each reset from the env's seeded generator.
+    - ``magnetics``: "auto", "plugin" or "python" (see ``bicast_sim.physics.twin``).
+
+    ``reset(options={"nominal_start": True})`` starts from the unperturbed start pose.
+
+    ## Vector environments
+    Works in ``SyncVectorEnv`` and ``AsyncVectorEnv``; renderers are opened lazily, in the process
+    that renders. A process that has already rendered must not fork workers that render (EGL
+    deadlocks in the child): use ``AsyncVectorEnv(..., context="spawn")`` then.
+
+    ## Version history
+    - v0: first release.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self,
+        task: str = "A",
+        phantom: str | Path | None = None,
+        model: str = "planar",
+        control_hz: float = 30.0,
+        obs_mode: str = "state",
+        image_size: tuple[int, int] = (224, 224),
+        render_mode: str | None = None,
+        render_size: tuple[int, int] = (1600, 1200),
+        time_limit_s: float = 60.0,
+        start_noise: bool = True,
+        magnetics: str = "auto",
+        config: TwinConfig | None = None,
+    ):
+        if obs_mode not in OBS_MODES:
+            raise ValueError(f"obs_mode must be one of {OBS_MODES}, got {obs_mode!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if not (isinstance(control_hz, (int, float)) and math.isfinite(control_hz) and 0 < control_hz <= 1000):
+            raise ValueError(f"control_hz must be in (0, 1000], got {control_hz!r}")
+        if not (math.isfinite(time_limit_s) and time_limit_s > 0):
+            raise ValueError(f"time_limit_s must be > 0, got {time_limit_s!r}")
+        config = config or TwinConfig()
+        self.task: Task = resolve_task(task, phantom, config.robot.length_mm)
+        self.twin = Twin(self.task.phantom, config, kind=model, magnetics_mode=magnetics)
+        self.obs_mode, self.render_mode = obs_mode, render_mode
+        self.image_size, self.render_size = tuple(image_size), tuple(render_size)
+        self.time_limit_s, self.start_noise = float(time_limit_s), bool(start_noise)
+        steps = max(1, round(1.0 / control_hz / self.twin.timestep_s))
+        self.control_dt_s = steps * self.twin.timestep_s  # whole physics steps
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.control_dt_s))}
+        limit = config.manipulator.speed_limit_mm_s
+        self.action_space = spaces.Box(-limit, limit, shape=(8,), dtype=np.float32)
+        self.observation_space = self._make_observation_space()
+        self._policy_camera = self._full_camera = None
+        self._progress_s = 0.0
+        self._in_contact = False
+        self._collisions = 0
+
+    # ------------------------------------------------------------------------------------ spaces
+    def _make_observation_space(self) -> spaces.Dict:
+        xmin, ymin, xmax, ymax = self.task.phantom.bounds_mm
+        lo_xy, hi_xy = min(xmin, ymin) - 15.0, max(xmax, ymax) + 15.0
+        entries: dict[str, spaces.Space] = {}
+        if self.obs_mode in ("state", "both"):
+            entries["robot_pose"] = spaces.Box(
+                np.array([lo_xy, lo_xy, -math.pi]), np.array([hi_xy, hi_xy, math.pi]), dtype=np.float64
+            )
+            entries["tips"] = spaces.Box(lo_xy, hi_xy, shape=(2, 3), dtype=np.float64)
+            entries["goal"] = spaces.Box(lo_xy, hi_xy, shape=(2,), dtype=np.float64)
+            entries["wall_distance"] = spaces.Box(-10.0, 10.0, shape=(1,), dtype=np.float64)
+        if self.obs_mode in ("pixels", "both"):
+            w, h = self.image_size
+            entries["pixels"] = spaces.Box(0, 255, shape=(h, w, 3), dtype=np.uint8)
+        return spaces.Dict(entries)
+
+    # ------------------------------------------------------------------------------------ cameras
+    @property
+    def policy_camera(self):
+        if self._policy_camera is None:
+            from bicast_sim.render import Microscope
+
+            self._policy_camera = Microscope(self.twin, *self.image_size)
+        return self._policy_camera
+
+    @property
+    def microscope(self):
+        """The full-resolution microscope (created on first use, in the process that renders)."""
+        if self._full_camera is None:
+            from bicast_sim.render import Microscope
+
+            self._full_camera = Microscope(self.twin, *self.render_size)
+        return self._full_camera
+
+    # ------------------------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        pose = self.twin.start_pose(self.task.target)
+        if self.start_noise and not options.get("nominal_start", False):
+            normal = np.array([-math.sin(pose[2]), math.cos(pose[2])])
+            offset = np.clip(self.np_random.normal(0.0, START_OFFSET_SD_MM), -START_OFFSET_MAX_MM, START_OFFSET_MAX_MM)
+            yaw = np.clip(self.np_random.normal(0.0, START_YAW_SD_RAD), -START_YAW_MAX_RAD, START_YAW_MAX_RAD)
+            pose = pose + np.array([*(offset * normal), yaw])
+        self.twin.reset(pose)
+        self._progress_s = self._route_position()
+        self._in_contact = False
+        self._collisions = 0
+        return self._observation(), self._info()
+
+    def step(self, action):
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (8,):
+            raise ValueError(f"action must have shape (8,) (left X,Y,Z,D then right X,Y,Z,D in mm/s), got {action.shape}")
+        if not np.all(np.isfinite(action)):
+            bad = [ACTION_LABELS[i] for i in np.flatnonzero(~np.isfinite(action))]
+            raise ValueError(f"action has non-finite values for {bad}: {action.tolist()}")
+        low, high = self.action_space.low.astype(np.float64), self.action_space.high.astype(np.float64)
+        clipped = (action < low) | (action > high)
+        report = self.twin.step(np.clip(action, low, high).reshape(2, 4), self.control_dt_s)
+
+        contact = self.twin.wall_contacts() > 0
+        new_contact = contact and not self._in_contact
+        self._collisions += int(new_contact)
+        self._in_contact = contact
+        s = self._route_position()
+        progress = PROGRESS_PER_MM * (s - self._progress_s)
+        self._progress_s = s
+        goal_distance = self._goal_distance()
+        success = goal_distance <= SUCCESS_TOLERANCE_MM
+        terms = {
+            "reward_progress": float(progress),
+            "reward_contact": -(CONTACT_PER_STEP * contact + COLLISION_PENALTY * new_contact),
+            "reward_success": SUCCESS_BONUS if success else 0.0,
+        }
+        reward = terms["reward_progress"] + terms["reward_contact"] + terms["reward_success"]
+        truncated = (not success) and self.twin.time_s >= self.time_limit_s - 1e-9
+        info = self._info(contact=contact, goal_distance=goal_distance)
+        info.update(terms)
+        info["action_clipped"] = clipped
+        platform = report.travel_clipped.copy()
+        platform[:, 2] |= report.lid_clipped  # the lid floor stops the Z stage
+        info["platform_clipped"] = platform.reshape(-1)
+        return self._observation(), float(reward), bool(success), bool(truncated), info
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        return self.microscope.rgb()
+
+    def close(self):
+        for camera in (self._policy_camera, self._full_camera):
+            if camera is not None:
+                camera.close()
+        self._policy_camera = self._full_camera = None
+
+    # ------------------------------------------------------------------------------------ helpers
+    def _route_position(self) -> float:
+        return float(self.task.route.project(self.twin.robot_pose()[:2]))
+
+    def _goal_distance(self) -> float:
+        return float(np.hypot(*(self.twin.robot_pose()[:2] - self.task.goal_mm)))
+
+    def _observation(self) -> dict:
+        obs = {}
+        if self.obs_mode in ("state", "both"):
+            pose = self.twin.robot_pose()
+            obs["robot_pose"] = pose
+            obs["tips"] = self.twin.tips_mm()
+            obs["goal"] = self.task.goal_mm.copy()
+            obs["wall_distance"] = np.array([self.twin.wall_clearance_mm()])
+        if self.obs_mode in ("pixels", "both"):
+            obs["pixels"] = self.policy_camera.rgb()
+        return obs
+
+    def _info(self, contact: bool | None = None, goal_distance: float | None = None) -> dict:
+        wrench = self.twin.magnetic_wrench()
+        contact = self.twin.wall_contacts() > 0 if contact is None else contact
+        goal_distance = self._goal_distance() if goal_distance is None else goal_distance
+        return {
+            "robot_pose": self.twin.robot_pose(),
+            "tips": self.twin.tips_mm(),
+            "wall_distance_mm": self.twin.wall_clearance_mm(),
+            "contact": bool(contact),
+            "collisions": self._collisions,
+            "goal_distance_mm": goal_distance,
+            "success": goal_distance <= SUCCESS_TOLERANCE_MM,
+            "vertical_force_uN": wrench.vertical_force_uN,
+            "pitch_torque_uNmm": wrench.pitch_torque_uNmm,
+            "lifted": self.twin.off_lid(),
+            "time_s": self.twin.time_s,
+        }

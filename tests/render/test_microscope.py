@@ -1,0 +1,89 @@
+"""The microscope against geometry it must reproduce: calibration, robot footprint, occlusion, the
+phantom's free-space mask; and episode videos."""
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from bicast_sim.env import NavigateEnv
+from bicast_sim.phantom import Phantom
+from bicast_sim.physics.twin import Twin
+from bicast_sim.render import Microscope
+from bicast_sim.render.video import render_episode
+from bicast_sim.resources import data_path
+
+
+@pytest.fixture(scope="module")
+def twin():
+    tw = Twin(Phantom.from_file(data_path("envs", "vascular_tree.toml")))
+    route = tw.phantom.route("A")
+    p, t = route.point_at(6.0), route.tangent_at(6.0)
+    tw.reset([p[0], p[1], math.atan2(t[1], t[0])])  # on route A, past the first bifurcation
+    assert tw.wall_clearance_mm() > 0.2
+    return tw
+
+
+@pytest.fixture(scope="module")
+def scope(twin):
+    camera = Microscope(twin, 400, 300)
+    yield camera
+    camera.close()
+
+
+def test_robot_silhouette_matches_its_footprint(twin, scope):
+    masks = scope.robot_masks()
+    mm2_per_px = scope.calibration.mm_per_px**2
+    r, length = twin.config.robot.radius_mm, twin.config.robot.length_mm
+    footprint = 2 * r * (length - 2 * r) + math.pi * r**2  # the capsule seen from above
+    assert masks.silhouette.sum() * mm2_per_px == pytest.approx(footprint, rel=0.05)
+    centroid_px = np.argwhere(masks.silhouette).mean(axis=0)[::-1] + 0.5  # (col, row) of pixel centres
+    expected = scope.calibration.to_px(twin.robot_pose()[None, :2])[0]
+    assert np.abs(centroid_px - expected).max() < 0.5
+
+
+def test_rgb_shows_the_oil_exactly_where_the_free_space_mask_is(twin, scope):
+    image = scope.rgb().astype(int)
+    mask = twin.phantom.free_space_mask(scope.width_px, scope.height_px, bounds_mm=scope.calibration_bounds_mm()).array
+    red = (image[..., 0] > image[..., 1] + 60) & (image[..., 0] > image[..., 2] + 60)
+    in_front = scope.robot_masks().silhouette | scope.tips_mask()
+    assert 0 < in_front.sum() < 0.1 * in_front.size
+    # The oil fills the lumen and nothing else (edge pixels may go either way: one pixel of margin).
+    edge = cv2.dilate(mask.astype(np.uint8), np.ones((3, 3))) != cv2.erode(mask.astype(np.uint8), np.ones((3, 3)))
+    assert red[mask & ~in_front & ~edge].mean() > 0.999  # measured 0.99996; a 2 px shift gives 0.9957
+    assert red[~mask & ~in_front & ~edge].mean() < 0.001
+
+
+def test_a_tip_over_the_robot_occludes_it(twin, scope):
+    assert scope.robot_masks().occluded_fraction < 0.05  # the trap pose leaves the robot in view
+    x, y, _ = twin.robot_pose()
+    tips = twin.tips_mm()
+    tips[1, :2] = [x, y]  # the right tip straight over the robot's centre
+    moved = Twin(twin.phantom)
+    moved.reset(twin.robot_pose(), tips_mm=tips)
+    camera = Microscope(moved, 400, 300)
+    masks = camera.robot_masks()
+    # The Ø1 mm magnet (and its shaft) hides at least its own footprint of the 1.2 mm wide robot.
+    assert masks.occluded_fraction > 0.15
+    assert 0.0 < masks.visible_iou < 1.0
+    camera.close()
+
+
+def test_render_episode_writes_a_complete_mp4(tmp_path):
+    env = NavigateEnv(task="A", render_mode="rgb_array", render_size=(160, 120), start_noise=False)
+    actions = np.tile([1.0, 0, 0, 0, 1.0, 0, 0, 0], (5, 1))
+    summary = render_episode(env, actions, tmp_path / "a.mp4", masks=True)
+    video = cv2.VideoCapture(str(tmp_path / "a.mp4"))
+    frames = int(video.get(cv2.CAP_PROP_FRAME_COUNT))
+    width, height = int(video.get(cv2.CAP_PROP_FRAME_WIDTH)), int(video.get(cv2.CAP_PROP_FRAME_HEIGHT))
+    video.release()
+    assert (summary.frames, frames, width, height) == (6, 6, 320, 120)
+    assert summary.mean_occluded_fraction is not None
+    # A command source that fails half way leaves no video behind, complete-looking or partial.
+    bad = actions.copy()
+    bad[3, 2] = np.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        render_episode(env, bad, tmp_path / "b.mp4")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.mp4"]
+    env.close()
