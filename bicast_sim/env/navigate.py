@@ -132,6 +132,7 @@ class NavigateEnv(gym.Env):
         self.observation_space = self._make_observation_space()
         self._policy_camera = self._full_camera = None
         self._progress_s = 0.0
+        self._clearance, self._clearance_at = 0.0, None
         self._in_contact = False
         self._collisions = 0
 
@@ -181,6 +182,7 @@ class NavigateEnv(gym.Env):
             yaw = np.clip(self.np_random.normal(0.0, START_YAW_SD_RAD), -START_YAW_MAX_RAD, START_YAW_MAX_RAD)
             pose = pose + np.array([*(offset * normal), yaw])
         self.twin.reset(pose)
+        self._clearance_at = None
         self._progress_s = self._route_position()
         self._in_contact = False
         self._collisions = 0
@@ -242,14 +244,19 @@ class NavigateEnv(gym.Env):
     def _observation(self) -> dict:
         obs = {}
         if self.obs_mode in ("state", "both"):
-            pose = self.twin.robot_pose()
-            obs["robot_pose"] = pose
+            obs["robot_pose"] = self.twin.robot_pose()
             obs["tips"] = self.twin.tips_mm()
             obs["goal"] = self.task.goal_mm.copy()
-            obs["wall_distance"] = np.array([self.twin.wall_clearance_mm()])
+            obs["wall_distance"] = np.array([self._wall_distance()])
         if self.obs_mode in ("pixels", "both"):
             obs["pixels"] = self.policy_camera.rgb()
         return obs
+
+    def _wall_distance(self) -> float:
+        """The robot's wall clearance, computed once per simulated instant (obs and info share it)."""
+        if self._clearance_at != self.twin.time_s:
+            self._clearance, self._clearance_at = self.twin.wall_clearance_mm(), self.twin.time_s
+        return self._clearance
 
     def _info(self, contact: bool | None = None, goal_distance: float | None = None) -> dict:
         wrench = self.twin.magnetic_wrench()
@@ -258,7 +265,7 @@ class NavigateEnv(gym.Env):
         return {
             "robot_pose": self.twin.robot_pose(),
             "tips": self.twin.tips_mm(),
-            "wall_distance_mm": self.twin.wall_clearance_mm(),
+            "wall_distance_mm": self._wall_distance(),
             "contact": bool(contact),
             "collisions": self._collisions,
             "goal_distance_mm": goal_distance,

@@ -91,6 +91,13 @@ TIP_MAGNET = CylinderMagnet(diameter_mm=1.0, length_mm=2.0)
 ROBOT_MAGNET = CylinderMagnet(diameter_mm=1.0, length_mm=1.0)
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (..., 3) arrays (np.cross is several times slower on small arrays)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def _unit(v: np.ndarray) -> np.ndarray:
     v = np.asarray(v, dtype=float)
     n = np.linalg.norm(v, axis=-1, keepdims=True)
@@ -102,8 +109,8 @@ def _unit(v: np.ndarray) -> np.ndarray:
 def _perpendicular_frame(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors (K, 3) completing each unit axis (K, 3) to a right-handed frame."""
     helper = np.where(np.abs(axis[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-    e1 = _unit(np.cross(axis, helper))
-    e2 = np.cross(axis, e1)
+    e1 = _unit(cross(axis, helper))
+    e2 = cross(axis, e1)
     return e1, e2
 
 
@@ -214,9 +221,9 @@ def wrench_on_magnets(
     b, g = charge_field_and_gradient(cpos, cq, sub_pos.reshape(-1, 3))
     m_flat = sub_m.reshape(-1, 3)
     f_sub = np.einsum("pij,pi->pj", g, m_flat)  # F_j = m_i ∂B_i/∂x_j
-    t_sub = np.cross(m_flat, b)
+    t_sub = cross(m_flat, b)
     lever = (sub_pos - np.atleast_2d(magnet_pos_m)[:, None, :]).reshape(-1, 3)
-    t_sub = t_sub + np.cross(lever, f_sub)
+    t_sub = t_sub + cross(lever, f_sub)
     return MagnetWrench(
         force_N=f_sub.reshape(k, n_sub, 3).sum(axis=1),
         torque_Nm=t_sub.reshape(k, n_sub, 3).sum(axis=1),
@@ -252,4 +259,4 @@ def wrench_on_tips(
     sub_pos, sub_m = magnet_subdipoles(magnet_pos_m, magnet_axis, robot_magnet)
     b = dipole_field(sub_pos.reshape(-1, 3), sub_m.reshape(-1, 3), cpos)
     f = cq[:, None] * b
-    return f.sum(axis=0), np.cross(cpos - origin, f).sum(axis=0)
+    return f.sum(axis=0), cross(cpos - origin, f).sum(axis=0)

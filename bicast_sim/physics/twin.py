@@ -340,9 +340,9 @@ class Twin:
         _, _, mag_pos, _ = self._site_frames()
         centre = self.data.xpos[self.robot_body] * units.M_PER_MM
         force = w.force_N.sum(axis=0)
-        torque = (w.torque_Nm + np.cross(mag_pos - centre, w.force_N)).sum(axis=0)
+        torque = (w.torque_Nm + magnetics.cross(mag_pos - centre, w.force_N)).sum(axis=0)
         axis = self.robot_axis()
-        lateral = np.cross([0.0, 0.0, 1.0], axis)
+        lateral = np.array([-axis[1], axis[0], 0.0])  # z × axis
         lateral_norm = np.linalg.norm(lateral)
         # Nose-up pitch is a rotation about −lateral (right-hand rule with lateral = z × axis).
         pitch = -float(torque @ lateral) / lateral_norm if lateral_norm > 1e-9 else 0.0
