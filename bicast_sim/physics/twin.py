@@ -123,6 +123,7 @@ class Twin:
         self._dof_first, self._ndof = int(m.jnt_dofadr[jid]), (4 if self.kind == "planar" else 6)
         self._half_length_mm = 0.5 * self.config.robot.length_mm
         ref, dt = self.config.refinement, float(m.opt.timestep)
+        self._base_dt = dt
         self._wall_substeps = max(1, math.ceil(dt / ref.wall_contact_timestep_s - 1e-9))
         self._fast_substeps = max(1, math.ceil(dt / ref.fast_timestep_s - 1e-9))
         self._fast_speed, self._off_lid_z = ref.fast_speed_mm_s, -ref.off_lid_mm
@@ -170,6 +171,11 @@ class Twin:
         self.manipulators.q_mm = self.manipulators.joints_for_tips(tips)
         self.data.mocap_pos[self.tip_mocap] = self.manipulators.tip_positions()
         mujoco.mj_forward(self.model, self.data)
+        if self.magnetics_mode == "python":
+            # Include the magnetic wrench in the reset state's accelerations, as the plugin does (the
+            # step refinement reads them).
+            self._apply_python_wrench()
+            mujoco.mj_forward(self.model, self.data)
         self._warnings_seen[:] = self.data.warning.number
 
     def set_robot_pose(self, pose) -> None:
@@ -268,7 +274,11 @@ class Twin:
     def _substeps_needed(self) -> int:
         """1, or how many substeps the next step needs (see ``advance``), from plain float reads."""
         d = self.data
-        v = d.qvel[self._dof_first : self._dof_first + self._ndof].tolist()
+        # The speed expected at the end of the next step (velocity plus the last acceleration times a
+        # step), so that a snap is refined from its first step: the robot reaches its terminal speed
+        # in under a millisecond.
+        dofs = slice(self._dof_first, self._dof_first + self._ndof)
+        v = (d.qvel[dofs] + d.qacc[dofs] * self._base_dt).tolist()
         speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
         speed += math.sqrt(sum(w * w for w in v[3:])) * self._half_length_mm  # spin × half-length
         # Off the lid nothing holds the robot against the tips' pull: snaps start there.
