@@ -176,6 +176,7 @@ class Twin:
             # step refinement reads them).
             self._apply_python_wrench()
             mujoco.mj_forward(self.model, self.data)
+            self.data.qfrc_applied[:] = 0.0  # re-applied at every step; leave none behind
         self._warnings_seen[:] = self.data.warning.number
 
     def set_robot_pose(self, pose) -> None:

@@ -1,0 +1,102 @@
+"""Speed of the path planner: one costmap per phantom, then many plans on it.
+
+    python benchmarks/planning_speed.py                      # vascular tree, 1600×1200 and 800×600
+    python benchmarks/planning_speed.py --plans 50 --seed 1 --full-resolution
+
+Prints the costmap build time and median / p90 of ``plan_path`` (search + smoothing) and of
+``tip_waypoints`` over random pairs of points where the robot fits and over the routes A, B, C
+(start node → target node). ``--full-resolution`` also times the search on the mask's own pixels
+(``planning_cell_mm=None``). The budget is 50 ms median per plan at 1600×1200.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import numpy as np
+
+from bicast_sim.control import Costmap, PlanningError, plan_path, tip_waypoints
+from bicast_sim.phantom import Phantom
+from bicast_sim.resources import data_path
+
+
+def _ms(values: list[float]) -> str:
+    a = 1e3 * np.asarray(values)
+    return f"median {np.median(a):6.1f} ms  p90 {np.percentile(a, 90):6.1f} ms  (n={len(a)})"
+
+
+def _random_pairs(
+    costmap: Costmap, n: int, rng: np.random.Generator
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    rows, cols = np.nonzero(costmap.feasible)
+    pick = rng.integers(0, len(rows), size=(n, 2))
+    centres = costmap.calibration.to_mm(np.stack([cols, rows], axis=1) + 0.5)
+    return [(centres[i], centres[j]) for i, j in pick]
+
+
+def bench(
+    phantom: Phantom, size: tuple[int, int], plans: int, seed: int, cell: float | None
+) -> None:
+    mask = phantom.free_space_mask(*size)
+    t = time.perf_counter()
+    costmap = Costmap.from_mask(mask, planning_cell_mm=cell)
+    build = time.perf_counter() - t
+    grid = costmap.grid
+    label = "mask pixels" if cell is None else f"{cell} mm cells"
+    print(
+        f"\n{size[0]}×{size[1]} px ({mask.calibration.mm_per_px:.4f} mm/px), search on {label}: "
+        f"grid {grid.shape[1]}×{grid.shape[0]} of {grid.calibration.mm_per_px:.4f} mm; "
+        f"costmap built in {1e3 * build:.0f} ms"
+    )
+    rng = np.random.default_rng(seed)
+    times, tips, lengths = [], [], []
+    for a, b in _random_pairs(costmap, plans, rng):
+        t = time.perf_counter()
+        try:
+            path = plan_path(costmap, a, b)
+        except PlanningError:
+            continue
+        times.append(time.perf_counter() - t)
+        lengths.append(path.length_mm)
+        if path.length_mm > 3.5:
+            t = time.perf_counter()
+            tip_waypoints(path)
+            tips.append(time.perf_counter() - t)
+    print(
+        f"  random pairs   plan_path      {_ms(times)}  lengths {np.min(lengths):.1f}-{np.max(lengths):.1f} mm"
+    )
+    print(f"  random pairs   tip_waypoints  {_ms(tips)}")
+    for target in phantom.spec.targets:
+        route = phantom.route(target)
+        runs = []
+        for _ in range(max(5, plans // 4)):
+            t = time.perf_counter()
+            path = plan_path(costmap, route.points_mm[0], route.points_mm[-1])
+            runs.append(time.perf_counter() - t)
+        print(
+            f"  route {target:<8} plan_path      {_ms(runs)}  length {path.length_mm:.2f} mm "
+            f"(centerline {route.length_mm:.2f}), min wall distance {path.min_clearance_mm:.3f} mm"
+        )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--phantom", default=str(data_path("envs", "vascular_tree.toml")))
+    parser.add_argument("--plans", type=int, default=40)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--full-resolution", action="store_true")
+    args = parser.parse_args()
+    phantom = Phantom.from_file(args.phantom)
+    print(
+        f"{phantom.name}: {platform.processor() or platform.machine()}, python {platform.python_version()}"
+    )
+    for size in ((1600, 1200), (800, 600)):
+        bench(phantom, size, args.plans, args.seed, 0.05)
+        if args.full_resolution:
+            bench(phantom, size, args.plans, args.seed, None)
+
+
+if __name__ == "__main__":
+    main()
