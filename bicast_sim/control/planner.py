@@ -13,6 +13,8 @@ Lengths in mm, angles in rad, microscope/world frame (x right, y up, z up from t
 
 from __future__ import annotations
 
+import dataclasses
+
 import logging
 import math
 from dataclasses import dataclass
@@ -558,3 +560,43 @@ def needs_replan(path: PlannedPath, robot_pose, max_deviation_mm: float = 0.75) 
     ``max_deviation_mm`` from the path."""
     pose = np.asarray(robot_pose, dtype=float)
     return bool(path.distance_to(pose[:2]) > max_deviation_mm)
+
+
+ARM_ASSIGNMENTS = ("tail", "head")  # which end of the robot the left arm holds
+
+
+def assign_left_arm(plan: DualTipPlan, left_over: str) -> DualTipPlan:
+    """The plan with the left arm over the robot's ``left_over`` end ("tail": as planned).
+
+    The anti-parallel robot is the same after a half turn, so holding its head with the left arm is
+    relabelling head and tail: the tips swap and the recorded heading turns by π.
+    """
+    if left_over not in ARM_ASSIGNMENTS:
+        raise ValueError(f"left_over must be one of {ARM_ASSIGNMENTS}, got {left_over!r}")
+    if left_over == "tail":
+        return plan
+    poses = plan.robot_poses.copy()
+    poses[:, 2] += np.pi
+    return dataclasses.replace(
+        plan,
+        robot_poses=poses,
+        left_tips=plan.right_tips,
+        right_tips=plan.left_tips,
+        head_mm=plan.tail_mm,
+        tail_mm=plan.head_mm,
+    )
+
+
+def choose_arm_assignment(plan: DualTipPlan, manipulator_config, home_mm, **check) -> tuple[str, DualTipPlan, ArmClearanceReport]:
+    """Try the left arm over the tail, then over the head; return the first assignment whose arms keep
+    their clearance and travel along the whole plan (or, if neither does, the one with the larger
+    minimum clearance, its report saying so)."""
+    tried = []
+    for left_over in ARM_ASSIGNMENTS:
+        candidate = assign_left_arm(plan, left_over)
+        report = check_arm_clearance(candidate, manipulator_config, home_mm, **check)
+        if report.ok:
+            return left_over, candidate, report
+        tried.append((report.min_distance_mm, left_over, candidate, report))
+    _, left_over, candidate, report = max(tried, key=lambda t: t[0])
+    return left_over, candidate, report

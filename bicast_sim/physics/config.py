@@ -124,6 +124,13 @@ class ManipulatorConfig:
     # Per-axis speed limit. An assumption (the paper gives none); the planner of the notes used ≤ 2 mm/s.
     speed_limit_mm_s: float = 5.0
     shaft_angle_deg: float = 45.0
+    # Azimuth of the left arm's D axis (towards its tip) from +x; the right arm's is opposite. The
+    # arms cannot pass each other: with the left arm over the robot's tail, headings within ~17° of
+    # 180° + azimuth put the shafts across one another (over the head: within ~17° of the azimuth).
+    # Scanned over −60..60°: 20-35° lets each of the three tasks keep ≥ 0.5 mm between the arms
+    # with one of the two assignments (A, B: left over the tail; C: over the head); 25° gives the
+    # most margin (C: 1.18 mm).
+    shaft_azimuth_deg: float = 25.0
     shaft_length_mm: float = 30.0  # visual length of the shaft above the magnet
     shaft_diameter_mm: float = 1.0
     # The tip's magnet never goes lower than this above the lid's top face.

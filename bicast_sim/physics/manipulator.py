@@ -3,10 +3,10 @@
 Each manipulator has four prismatic axes, X, Y, Z (world-aligned stages) and D (along its inclined
 shaft), with joint coordinates measured from the centre of travel (mm). The tip magnet centre is
 
-    tip = home + (X, Y, Z) + D · d̂,      d̂ = (±cos θ, 0, −sin θ)
+    tip = home + (X, Y, Z) + D · d̂,      d̂ = ±(cos θ cos φ, cos θ sin φ, 0) + (0, 0, −sin θ)
 
 with d̂ pointing from the mount down the shaft towards the tip (the left arm is mounted on the −x
-side, so its d̂ has +cos θ). The controller integrates velocity commands (mm/s), limited to the
+side, so its d̂ has +cos θ cos φ; φ is the small azimuth of ``ManipulatorConfig``). The controller integrates velocity commands (mm/s), limited to the
 speed limit, the travel and a floor above the lid; every clip is reported, never silent.
 """
 
@@ -24,10 +24,12 @@ AXES = ("X", "Y", "Z", "D")
 
 
 def shaft_directions(config: ManipulatorConfig) -> np.ndarray:
-    """Unit vectors (2, 3) along each shaft towards its tip, left arm first."""
-    theta = math.radians(config.shaft_angle_deg)
+    """Unit vectors (2, 3) along each shaft towards its tip, left arm first: inclined
+    ``shaft_angle_deg`` below the horizontal, the left one at azimuth ``shaft_azimuth_deg`` from +x,
+    the right one opposite."""
+    theta, phi = math.radians(config.shaft_angle_deg), math.radians(config.shaft_azimuth_deg)
     c, s = math.cos(theta), math.sin(theta)
-    return np.array([[c, 0.0, -s], [-c, 0.0, -s]])
+    return np.array([[c * math.cos(phi), c * math.sin(phi), -s], [-c * math.cos(phi), -c * math.sin(phi), -s]])
 
 
 @dataclass(frozen=True)

@@ -141,10 +141,16 @@ class Twin:
     def timestep_s(self) -> float:
         return float(self.model.opt.timestep)
 
-    def trap_tip_positions(self, pose) -> np.ndarray:
-        """Tip centres (2, 3) mm that hold the robot at ``pose`` (x, y, yaw): left arm over the tail,
-        right arm over the head, each ``axial_offset_mm`` beyond its magnet, ``height_mm`` up."""
+    def trap_tip_positions(self, pose, left_over: str = "tail") -> np.ndarray:
+        """Tip centres (2, 3) mm that hold the robot at ``pose`` (x, y, yaw): by default the left arm
+        over the tail and the right arm over the head, each ``axial_offset_mm`` beyond its magnet,
+        ``height_mm`` up. ``left_over="head"`` swaps the ends the arms hold (the anti-parallel robot
+        is the same after a half turn, so this is the trap of the pose turned by π)."""
+        if left_over not in ("tail", "head"):
+            raise ValueError(f"left_over must be 'tail' or 'head', got {left_over!r}")
         x, y, yaw = (float(v) for v in pose)
+        if left_over == "head":
+            yaw += math.pi
         axis = np.array([math.cos(yaw), math.sin(yaw), 0.0])
         reach = self.config.robot.magnet_offset_mm + self.config.tips.axial_offset_mm
         centre = np.array([x, y, self.config.tips.height_mm])

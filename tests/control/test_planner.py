@@ -18,7 +18,7 @@ from bicast_sim.control import (
     tip_waypoints,
     tip_waypoints_for,
 )
-from bicast_sim.control.planner import segment_distance, trap_tips
+from bicast_sim.control.planner import choose_arm_assignment, segment_distance, trap_tips
 from bicast_sim.phantom import Phantom, phantom_from_dict
 from bicast_sim.physics.config import ManipulatorConfig, TwinConfig
 from bicast_sim.physics.model import tip_home_positions
@@ -246,22 +246,30 @@ def test_arm_check_passes_routes_a_and_b(tree, tree_plans):
         report.raise_if_unsafe()
 
 
-def test_arm_check_flags_the_arms_crossing_on_route_c(tree, tree_plans):
-    """Route C turns the robot through heading −x: the left arm (over the tail) is then on the +x
-    side, its shaft rising towards −x, and the shafts cross above the robot."""
+def test_arm_assignment_avoids_the_crossing_on_route_c(tree, tree_plans):
+    """Route C turns the robot through every heading. With the left arm over the tail, headings near
+    180° + the shafts' azimuth put the left arm on the far side and the shafts cross; holding the
+    head with the left arm instead keeps ≥ 0.5 mm between the arms all along C (A and B keep the
+    default assignment)."""
     phantom, _ = tree
     config = TwinConfig()
+    home = tip_home_positions(phantom, config)
     plan = tree_plans["C"][1]
-    report = check_arm_clearance(plan, config.manipulator, tip_home_positions(phantom, config))
+    report = check_arm_clearance(plan, config.manipulator, home)
     assert report.travel_ok and not report.collision_ok
     yaw = plan.robot_poses[report.worst_index, 2]
-    assert math.cos(yaw) < -0.95
+    assert math.cos(yaw - (math.pi + math.radians(config.manipulator.shaft_azimuth_deg))) > 0.95
     with pytest.raises(ArmCollisionError, match="arms come within"):
         report.raise_if_unsafe()
+    left_over, swapped, chosen = choose_arm_assignment(plan, config.manipulator, home)
+    assert left_over == "head" and chosen.ok and chosen.min_distance_mm >= 0.5
+    np.testing.assert_array_equal(swapped.left_tips, plan.right_tips)
+    for target in ("A", "B"):
+        assert choose_arm_assignment(tree_plans[target][1], config.manipulator, home)[0] == "tail"
 
 
 def test_arm_check_flags_constructed_collision_and_travel():
-    config = ManipulatorConfig()
+    config = ManipulatorConfig(shaft_azimuth_deg=0.0)  # shafts in the x-z plane: crossing at yaw π
     poses = np.array(
         [[0.0, 0.0, 0.0], [0.0, 0.0, math.pi], [0.0, 0.0, 0.5 * math.pi], [12.0, 0.0, 0.0]]
     )
