@@ -3,6 +3,7 @@
     bicast demo                       # drive the robot along the route to target A and report
     bicast demo --target C --speed 0.8 --phantom envs/vascular_tree.toml --save-actions c.npy
     bicast render --task C --actions c.npy --out c.mp4 --masks   # replay the actions offscreen
+    bicast plan --task C --out plan_c.png                         # the path-planning figure
 """
 
 from __future__ import annotations
@@ -85,6 +86,19 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_plan(args: argparse.Namespace) -> int:
+    """Write the path-planning figure of a task: costmap, centerline, both tip paths, robot poses."""
+    from bicast_sim.control.plan_figure import plan_figure
+    from bicast_sim.env.tasks import resolve_task
+
+    task = resolve_task(args.task, args.phantom)
+    start = time.perf_counter()
+    path, plan = plan_figure(task.phantom, task.target, args.out, width_px=args.width, height_px=args.height)
+    print(f"wrote {args.out}: task {task.target}, path {path.length_mm:.1f} mm, closest to a wall "
+          f"{path.min_clearance_mm:.2f} mm, {len(plan)} dual-tip waypoints ({time.perf_counter() - start:.1f} s)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="bicast", description=__doc__.splitlines()[0])
     parser.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
@@ -107,6 +121,13 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--width", type=int, default=1600)
     render.add_argument("--height", type=int, default=1200)
     render.set_defaults(func=cmd_render)
+    plan = sub.add_parser("plan", help="write the path-planning figure of a task (PNG)")
+    plan.add_argument("--task", default="C", help="A, B, C (1/2/3, easy/medium/hard) or a target of --phantom")
+    plan.add_argument("--phantom", help=f"phantom file (.toml/.json); default envs/{DEFAULT_PHANTOM}")
+    plan.add_argument("--out", default="plan.png", help="output PNG")
+    plan.add_argument("--width", type=int, default=1600, help="costmap resolution, px")
+    plan.add_argument("--height", type=int, default=1200)
+    plan.set_defaults(func=cmd_plan)
     return parser
 
 

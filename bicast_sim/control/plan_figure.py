@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from bicast_sim.control.costmap import Costmap
-from bicast_sim.control.planner import DualTipPlan, PlannedPath, plan_path, tip_waypoints
+from bicast_sim.control.planner import DualTipPlan, PlannedPath, choose_arm_assignment, plan_path, tip_waypoints_for
 
 log = logging.getLogger(__name__)
 
@@ -47,7 +47,15 @@ def plan_figure(
         costmap = Costmap.from_mask(phantom.free_space_mask(width_px, height_px))
     start, goal = route.points_mm[0], route.points_mm[-1]
     path = plan_path(costmap, start, goal)
-    plan = tip_waypoints(path)
+    from bicast_sim.physics.config import TwinConfig
+    from bicast_sim.physics.model import tip_home_positions
+
+    config = TwinConfig()
+    # The arms as they will be assigned (they cannot pass each other; see choose_arm_assignment).
+    left_over, plan, _ = choose_arm_assignment(
+        tip_waypoints_for(path, config), config.manipulator, tip_home_positions(phantom, config)
+    )
+    right_over = "tail" if left_over == "head" else "head"
 
     xmin, ymin, xmax, ymax = costmap.bounds_mm
     fig, ax = plt.subplots(figsize=(8.0, 6.4), dpi=150, layout="constrained")
@@ -97,14 +105,14 @@ def plan_figure(
         plan.left_tips[:, 1],
         color="#d62728",
         lw=1.4,
-        label="left tip (over tail)",
+        label=f"left tip (over {left_over})",
     )
     ax.plot(
         plan.right_tips[:, 0],
         plan.right_tips[:, 1],
         color="#1f77b4",
         lw=1.4,
-        label="right tip (over head)",
+        label=f"right tip (over {right_over})",
     )
     step = float(np.median(np.diff(plan.arclength_mm))) if len(plan) > 1 else 1.0
     every = max(1, round(POSE_EVERY_MM / max(step, 1e-9)))

@@ -81,6 +81,9 @@ class NavigateEnv(gym.Env):
     - ``time_limit_s``: simulated seconds before truncation.
     - ``start_noise``: perturb the start pose at each reset from the env's seeded generator.
     - ``magnetics``: "auto", "plugin" or "python" (see ``bicast_sim.physics.twin``).
+    - ``left_arm_over``: the robot end the left arm's tip holds at reset, "tail" (default) or "head"
+      (the arms cannot pass each other; ``bicast_sim.control.planner.choose_arm_assignment`` tells
+      which one a route needs: task C needs "head").
 
     ``reset(options={"nominal_start": True})`` starts from the unperturbed start pose.
 
@@ -109,6 +112,7 @@ class NavigateEnv(gym.Env):
         start_noise: bool = True,
         magnetics: str = "auto",
         config: TwinConfig | None = None,
+        left_arm_over: str = "tail",
     ):
         if obs_mode not in OBS_MODES:
             raise ValueError(f"obs_mode must be one of {OBS_MODES}, got {obs_mode!r}")
@@ -118,6 +122,9 @@ class NavigateEnv(gym.Env):
             raise ValueError(f"control_hz must be in (0, 1000], got {control_hz!r}")
         if not (math.isfinite(time_limit_s) and time_limit_s > 0):
             raise ValueError(f"time_limit_s must be > 0, got {time_limit_s!r}")
+        if left_arm_over not in ("tail", "head"):
+            raise ValueError(f"left_arm_over must be 'tail' or 'head', got {left_arm_over!r}")
+        self.left_arm_over = left_arm_over
         config = config or TwinConfig()
         self.task: Task = resolve_task(task, phantom, config.robot.length_mm)
         self.twin = Twin(self.task.phantom, config, kind=model, magnetics_mode=magnetics)
@@ -181,7 +188,7 @@ class NavigateEnv(gym.Env):
             offset = np.clip(self.np_random.normal(0.0, START_OFFSET_SD_MM), -START_OFFSET_MAX_MM, START_OFFSET_MAX_MM)
             yaw = np.clip(self.np_random.normal(0.0, START_YAW_SD_RAD), -START_YAW_MAX_RAD, START_YAW_MAX_RAD)
             pose = pose + np.array([*(offset * normal), yaw])
-        self.twin.reset(pose)
+        self.twin.reset(pose, tips_mm=self.twin.trap_tip_positions(pose, left_over=self.left_arm_over))
         self._clearance_at = None
         self._progress_s = self._route_position()
         self._in_contact = False

@@ -1,0 +1,128 @@
+"""The autonomous half of shared control: u_robot per arm, tracking the planned tip waypoints.
+
+``AutonomousPilot`` plans once per episode (costmap → minimum-cost path → rigid-rod dual-tip
+waypoints, arms assigned so that they keep their clearance), then at every control step:
+
+1. reads the robot's measured pose and finds the reference sample (the plan's robot pose), which
+   advances at ``speed_mm_s`` along the path only while the robot is within ``hold_error_mm`` of it
+   (the robot lags the tips; racing ahead would drag it into a wall);
+2. places the tips at that sample's trap positions plus ``gain`` × the pose error (a P correction
+   from the measured pose; gains ≳ 3 make the tips chatter, PHYSICS_NOTES);
+3. returns the joint velocity that moves the tips there in one control interval, within the speed
+   limit (D held; X, Y, Z stages only).
+
+It replans from the current pose when the robot strays more than ``replan_deviation_mm`` from the
+path. Full autonomy (α = 1) runs these commands alone; the shared-control conditions blend them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from bicast_sim.control.blending import full_autonomy
+from bicast_sim.control.costmap import Costmap
+from bicast_sim.control.planner import (
+    PlannedPath,
+    choose_arm_assignment,
+    needs_replan,
+    plan_path,
+    tip_waypoints_for,
+)
+from bicast_sim.physics.manoeuvres import velocity_towards
+from bicast_sim.physics.model import tip_home_positions
+
+
+@dataclass(frozen=True)
+class PilotConfig:
+    speed_mm_s: float = 1.0  # reference speed along the path (notes: ≈ 1 mm/s worked)
+    gain: float = 0.5  # P correction of the tips from the measured pose error
+    hold_error_mm: float = 0.5  # the reference waits while the robot is further than this from it
+    replan_deviation_mm: float = 0.75
+    costmap_size_px: tuple[int, int] = (800, 600)  # mask resolution of the costmap (0.03 mm/px)
+
+    def __post_init__(self) -> None:
+        for name in ("speed_mm_s", "gain", "hold_error_mm", "replan_deviation_mm"):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value <= 0:
+                raise ValueError(f"PilotConfig.{name} must be finite and > 0, got {value!r}")
+
+
+def goal_for_plan(task) -> np.ndarray:
+    """Where the planned path must end so that the robot's centre stops on the task's goal point:
+    the head magnet one magnet offset further along the route."""
+    return task.route.point_at(task.goal_arclength_mm + 1.5)
+
+
+class AutonomousPilot:
+    """Commands (2, 4) mm/s that bring the twin's robot along a plan to ``goal_mm``."""
+
+    def __init__(self, twin, goal_mm, config: PilotConfig = PilotConfig(), costmap: Costmap | None = None):
+        self.twin, self.config = twin, config
+        self.goal_mm = np.asarray(goal_mm, dtype=float)
+        self.costmap = costmap or Costmap.from_mask(twin.phantom.free_space_mask(*config.costmap_size_px))
+        self.replans = 0
+        self.plan_from_here()
+
+    def plan_from_here(self) -> None:
+        """(Re)plan from the robot's current pose: the path starts at its tail magnet."""
+        pose = self.twin.robot_pose()
+        tail = pose[:2] - self.twin.config.robot.magnet_offset_mm * np.array([math.cos(pose[2]), math.sin(pose[2])])
+        self.path: PlannedPath = plan_path(self.costmap, tail, self.goal_mm)
+        plan = tip_waypoints_for(self.path, self.twin.config)
+        home = tip_home_positions(self.twin.phantom, self.twin.config)
+        self.left_over, self.plan, self.arm_report = choose_arm_assignment(plan, self.twin.config.manipulator, home)
+        nearest = int(np.argmin(np.linalg.norm(self.plan.robot_poses[:, :2] - pose[:2], axis=1)))
+        self.s_mm = float(self.plan.arclength_mm[nearest])  # the reference (head arclength)
+
+    @property
+    def index(self) -> int:
+        return int(min(len(self.plan) - 1, np.searchsorted(self.plan.arclength_mm, self.s_mm)))
+
+    @property
+    def finished(self) -> bool:
+        return self.index >= len(self.plan) - 1
+
+    def command(self, dt_s: float) -> np.ndarray:
+        """u_robot for the next control interval of ``dt_s`` seconds."""
+        pose = self.twin.robot_pose()
+        if needs_replan(self.path, pose, self.config.replan_deviation_mm):
+            self.replans += 1
+            self.plan_from_here()
+        error = self.plan.robot_poses[self.index, :2] - pose[:2]
+        if np.hypot(*error) < self.config.hold_error_mm:
+            self.s_mm = min(float(self.plan.arclength_mm[-1]), self.s_mm + self.config.speed_mm_s * dt_s)
+            error = self.plan.robot_poses[self.index, :2] - pose[:2]
+        tips = np.stack([self.plan.left_tips[self.index], self.plan.right_tips[self.index]]).copy()
+        tips[:, :2] += self.config.gain * error
+        return velocity_towards(self.twin, tips, dt_s)
+
+
+def run_autonomous_episode(env, seed: int | None = None, costmap: Costmap | None = None) -> dict:
+    """One full-autonomy episode (α = 1) in a ``NavigateEnv``: reset with ``seed``, plan, drive until
+    the env terminates or truncates. Returns success (goal with ≤ 5 wall contacts), reached,
+    collisions, time_s, path_mm (robot centre), lifted, replans and the pilot."""
+    obs, info = env.reset(seed=seed)
+    pilot = AutonomousPilot(env.twin, goal_for_plan(env.task), costmap=costmap)
+    path_mm, last = 0.0, info["robot_pose"][:2]
+    lifted = False
+    while True:
+        u = full_autonomy(pilot.command(env.control_dt_s)).command  # α = 1: the reference mode
+        obs, _, terminated, truncated, info = env.step(u.reshape(-1))
+        path_mm += float(np.hypot(*(info["robot_pose"][:2] - last)))
+        last = info["robot_pose"][:2]
+        lifted |= info["lifted"]
+        if terminated or truncated:
+            break
+    return {
+        "reached": info["success"],
+        "success": info["success"] and info["collisions"] <= 5,
+        "collisions": info["collisions"],
+        "time_s": info["time_s"],
+        "path_mm": path_mm,
+        "lifted": lifted,
+        "replans": pilot.replans,
+        "pilot": pilot,
+    }

@@ -1,0 +1,30 @@
+"""Full autonomy on the real twin: the planner alone brings the robot through the phantom."""
+
+import pytest
+
+from bicast_sim.cli import main
+from bicast_sim.control.autonomy import AutonomousPilot, PilotConfig, goal_for_plan, run_autonomous_episode
+from bicast_sim.env import NavigateEnv
+
+
+@pytest.mark.parametrize("task, left_over", [("A", "tail"), ("C", "head")])
+def test_full_autonomy_reaches_the_target(task, left_over):
+    probe = NavigateEnv(task=task, start_noise=False)
+    probe.reset()
+    assert AutonomousPilot(probe.twin, goal_for_plan(probe.task)).left_over == left_over
+    env = NavigateEnv(task=task, left_arm_over=left_over)
+    run = run_autonomous_episode(env, seed=3)
+    assert run["reached"] and run["collisions"] <= 5 and not run["lifted"]
+    assert run["time_s"] < 60.0
+    assert run["pilot"].arm_report.ok  # the arms kept their clearance along the plan
+
+
+def test_pilot_config_is_validated():
+    with pytest.raises(ValueError, match="speed_mm_s"):
+        PilotConfig(speed_mm_s=0.0)
+
+
+def test_plan_command_writes_the_figure(tmp_path, capsys):
+    out = tmp_path / "plan.png"
+    assert main(["plan", "--task", "B", "--out", str(out), "--width", "400", "--height", "300"]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and "path" in capsys.readouterr().out
