@@ -7,7 +7,14 @@ Layers (dependency direction physics → env → control/operators → study):
 - ``bicast_sim.env``: gymnasium environments (``BiCAST/Navigate-v0``), registered on import.
 """
 
-import gymnasium as _gym
+import os as _os
+
+# Headless machines render through EGL; MuJoCo picks its OpenGL backend when it is first imported,
+# so choose here, before anything imports mujoco, unless the user already chose or has a display.
+if "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY"):
+    _os.environ["MUJOCO_GL"] = "egl"
+
+import gymnasium as _gym  # noqa: E402
 
 __version__ = "0.1.0"
 
