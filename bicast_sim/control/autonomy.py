@@ -1,7 +1,8 @@
 """The autonomous half of shared control: u_robot per arm, tracking the planned tip waypoints.
 
 ``AutonomousPilot`` plans once per episode (costmap → minimum-cost path → rigid-rod dual-tip
-waypoints, arms assigned so that they keep their clearance), then at every control step:
+waypoints, moved to their max-clearance pose where the rod would cut a wall in a tight turn, arms
+assigned so that they keep their clearance), then at every control step:
 
 1. reads the robot's measured pose and finds the reference sample (the plan's robot pose), which
    advances at ``speed_mm_s`` along the path only while the robot is within ``hold_error_mm`` of it
@@ -29,6 +30,7 @@ from bicast_sim.control.planner import (
     choose_arm_assignment,
     needs_replan,
     plan_path,
+    relax_tight_poses,
     tip_waypoints_for,
 )
 from bicast_sim.physics.manoeuvres import velocity_towards
@@ -71,7 +73,8 @@ class AutonomousPilot:
         pose = self.twin.robot_pose()
         tail = pose[:2] - self.twin.config.robot.magnet_offset_mm * np.array([math.cos(pose[2]), math.sin(pose[2])])
         self.path: PlannedPath = plan_path(self.costmap, tail, self.goal_mm)
-        plan = tip_waypoints_for(self.path, self.twin.config)
+        robot = self.twin.config.robot
+        plan = relax_tight_poses(tip_waypoints_for(self.path, self.twin.config), self.costmap, robot.length_mm, robot.radius_mm)
         home = tip_home_positions(self.twin.phantom, self.twin.config)
         self.left_over, self.plan, self.arm_report = choose_arm_assignment(plan, self.twin.config.manipulator, home)
         nearest = int(np.argmin(np.linalg.norm(self.plan.robot_poses[:, :2] - pose[:2], axis=1)))

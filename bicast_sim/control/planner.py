@@ -600,3 +600,60 @@ def choose_arm_assignment(plan: DualTipPlan, manipulator_config, home_mm, **chec
         tried.append((report.min_distance_mm, left_over, candidate, report))
     _, left_over, candidate, report = max(tried, key=lambda t: t[0])
     return left_over, candidate, report
+
+
+def body_clearance_mm(costmap: Costmap, poses: np.ndarray, robot_length_mm: float = 4.0, robot_radius_mm: float = 0.6) -> np.ndarray:
+    """Clearance (M,) between the robot's capsule at each pose (M, 3) and the nearest wall (mm;
+    negative where the body would cut into a wall), from the costmap's distance transform."""
+    poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+    half = 0.5 * robot_length_mm - robot_radius_mm
+    s = np.linspace(-half, half, 9)
+    axis = np.stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])], axis=1)
+    points = poses[:, None, :2] + s[None, :, None] * axis[:, None, :]
+    return costmap.distance_at(points).min(axis=1) - robot_radius_mm
+
+
+def relax_tight_poses(
+    plan: DualTipPlan,
+    costmap: Costmap,
+    robot_length_mm: float = 4.0,
+    robot_radius_mm: float = 0.6,
+    margin_mm: float = 0.1,
+    max_shift_mm: float = 0.8,
+    max_turn_deg: float = 25.0,
+    smooth_mm: float = 0.6,
+) -> DualTipPlan:
+    """Move the robot poses that would cut a wall to their max-clearance pose (PHYSICS_NOTES: "in
+    tight corners, the max-clearance pose instead"), and place the tips from them.
+
+    In a turn tighter than the rod, both magnets on the path put the chord across the inner wall. For
+    every pose with body clearance below ``margin_mm`` a grid search over a shift along the chord's
+    normal (±``max_shift_mm``) and a turn (±``max_turn_deg``) finds the pose of largest clearance;
+    the corrections are then smoothed along the plan (a moving average over ``smooth_mm`` of head
+    arclength) so the tips do not jump. Poses with enough clearance stay on the path.
+    """
+    poses = plan.robot_poses.copy()
+    clearance = body_clearance_mm(costmap, poses, robot_length_mm, robot_radius_mm)
+    tight = np.flatnonzero(clearance < margin_mm)
+    if tight.size == 0:
+        return plan
+    shifts = np.linspace(-max_shift_mm, max_shift_mm, 33)
+    turns = np.radians(np.linspace(-max_turn_deg, max_turn_deg, 21))
+    correction = np.zeros((len(poses), 3))
+    for i in tight:
+        x, y, yaw = poses[i]
+        normal = np.array([-np.sin(yaw), np.cos(yaw)])
+        grid = np.array([[x + d * normal[0], y + d * normal[1], yaw + t] for d in shifts for t in turns])
+        score = body_clearance_mm(costmap, grid, robot_length_mm, robot_radius_mm)
+        # Prefer the smallest change among the poses within 0.02 mm of the best clearance.
+        best = score.max()
+        near = np.flatnonzero(score >= best - 0.02)
+        change = np.hypot(grid[near, 0] - x, grid[near, 1] - y) + 0.5 * np.abs(grid[near, 2] - yaw)
+        correction[i] = grid[near[np.argmin(change)]] - poses[i]
+    step = float(np.median(np.diff(plan.arclength_mm))) if len(plan) > 1 else 0.1
+    width = max(1, int(round(smooth_mm / step)))
+    kernel = np.ones(2 * width + 1) / (2 * width + 1)
+    smoothed = np.stack([np.convolve(np.pad(correction[:, k], width, mode="edge"), kernel, mode="valid") for k in range(3)], axis=1)
+    poses += smoothed
+    left, right = trap_tips(poses, plan.reach_mm, plan.tip_height_mm)
+    return dataclasses.replace(plan, robot_poses=poses, left_tips=left, right_tips=right)

@@ -303,3 +303,24 @@ def test_needs_replan(tree_plans):
     assert not needs_replan(path, (*(p + 0.7 * normal), 0.0))
     assert needs_replan(path, (*(p + 0.8 * normal), 0.0))
     assert path.project(p) == pytest.approx(5.0, abs=1e-6)
+
+
+def test_tight_turns_get_their_max_clearance_pose(tree, tree_plans):
+    """In C's 2 mm-radius turns the rod with both magnets on the path cuts the inner wall; the relaxed
+    plan keeps the whole body in the lumen and leaves roomy routes untouched."""
+    from bicast_sim.control.planner import body_clearance_mm, relax_tight_poses
+
+    phantom, costmap = tree
+    plan_c = tree_plans["C"][1]
+    assert body_clearance_mm(costmap, plan_c.robot_poses).min() < 0  # measured −0.18 mm
+    relaxed = relax_tight_poses(plan_c, costmap)
+    clearance = body_clearance_mm(costmap, relaxed.robot_poses)
+    assert clearance.min() > 0.1  # measured 0.21 mm
+    # The independent geometry agrees: every sampled point of every relaxed body is in the lumen.
+    half = 1.4
+    for x, y, yaw in relaxed.robot_poses[::5]:
+        pts = np.array([x, y]) + np.linspace(-half, half, 9)[:, None] * [math.cos(yaw), math.sin(yaw)]
+        assert phantom.signed_distance_mm(pts).min() > 0.6
+    assert np.linalg.norm(np.diff(relaxed.left_tips[:, :2], axis=0), axis=1).max() < 0.3  # no jumps
+    plan_a = tree_plans["A"][1]
+    assert relax_tight_poses(plan_a, costmap) is plan_a
