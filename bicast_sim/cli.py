@@ -3,6 +3,7 @@
     bicast demo                       # drive the robot along the route to target A and report
     bicast demo --target C --speed 0.8 --phantom envs/vascular_tree.toml --save-actions c.npy
     bicast render --task C --actions c.npy --out c.mp4 --masks   # replay the actions offscreen
+    bicast render --task C --autonomous --out c_auto.mp4          # the planner drives
     bicast plan --task C --out plan_c.png                         # the path-planning figure
 """
 
@@ -63,17 +64,36 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def cmd_render(args: argparse.Namespace) -> int:
-    """Replay an action file in BiCAST/Navigate-v0 and write the microscope video."""
+    """Roll out an episode of BiCAST/Navigate-v0 from an action file or the autonomous planner and
+    write the microscope video."""
     from tqdm import tqdm
 
     from bicast_sim.env.actions import load_actions
     from bicast_sim.env.navigate import NavigateEnv
     from bicast_sim.render.video import render_episode
 
-    actions = load_actions(args.actions)
-    env = NavigateEnv(task=args.task, phantom=args.phantom, render_mode="rgb_array", render_size=(args.width, args.height), start_noise=False)
+    if (args.actions is None) == (not args.autonomous):
+        raise ValueError("give exactly one command source: --actions FILE or --autonomous")
+    left_over = "tail"
+    if args.autonomous:
+        from bicast_sim.control.autonomy import arm_assignment_for, autonomous_actions
+
+        left_over = arm_assignment_for(args.task, args.phantom)
+    else:
+        actions = load_actions(args.actions)
+    env = NavigateEnv(
+        task=args.task,
+        phantom=args.phantom,
+        render_mode="rgb_array",
+        render_size=(args.width, args.height),
+        start_noise=False,
+        left_arm_over=left_over,
+    )
+    if args.autonomous:
+        actions = autonomous_actions(env)
+    total = None if args.autonomous else len(actions) + 1
     try:
-        with tqdm(total=len(actions) + 1, unit="frame", desc=f"rendering {args.out}") as bar:
+        with tqdm(total=total, unit="frame", desc=f"rendering {args.out}") as bar:
             summary = render_episode(env, actions, args.out, masks=args.masks, progress=bar.update)
     finally:
         env.close()
@@ -115,7 +135,8 @@ def build_parser() -> argparse.ArgumentParser:
     render = sub.add_parser("render", help="replay an action file offscreen and write an mp4")
     render.add_argument("--task", default="A", help="A, B, C (1/2/3, easy/medium/hard) or a target of --phantom")
     render.add_argument("--phantom", help=f"phantom file (.toml/.json); default envs/{DEFAULT_PHANTOM}")
-    render.add_argument("--actions", required=True, help="(T, 8) action file, .npy or .csv, mm/s")
+    render.add_argument("--actions", help="(T, 8) action file, .npy or .csv, mm/s")
+    render.add_argument("--autonomous", action="store_true", help="commands from the autonomous planner (full autonomy)")
     render.add_argument("--out", required=True, help="output video, .mp4")
     render.add_argument("--masks", action="store_true", help="add the robot's segmentation beside each frame")
     render.add_argument("--width", type=int, default=1600)

@@ -129,3 +129,23 @@ def run_autonomous_episode(env, seed: int | None = None, costmap: Costmap | None
         "replans": pilot.replans,
         "pilot": pilot,
     }
+
+
+def arm_assignment_for(task: str, phantom=None) -> str:
+    """Which robot end the left arm must hold for ``task`` ("tail" or "head"), from a plan made at
+    the task's nominal start (the arms cannot pass each other)."""
+    from bicast_sim.env import NavigateEnv
+
+    probe = NavigateEnv(task=task, phantom=phantom, start_noise=False)
+    probe.reset()
+    return AutonomousPilot(probe.twin, goal_for_plan(probe.task)).left_over
+
+
+def autonomous_actions(env, config: PilotConfig = PilotConfig()):
+    """An endless command source for ``render_episode``: full-autonomy actions (8,) for ``env``.
+
+    The pilot is made on the first ``next()``, that is after the episode's reset."""
+    base = env.unwrapped
+    pilot = AutonomousPilot(base.twin, goal_for_plan(base.task), config)
+    while True:
+        yield full_autonomy(pilot.command(base.control_dt_s)).command.reshape(-1)
