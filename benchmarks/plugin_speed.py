@@ -116,7 +116,8 @@ def main() -> None:
 
     library = ensure_magnet_plugin()
     bare, magnetic = build_model(False), build_model(True)
-    c_steps = lambda m: lambda d, n: mujoco.mj_step(m, d, nstep=n)
+    def c_steps(m):
+        return lambda d, n: mujoco.mj_step(m, d, nstep=n)
 
     def loop_steps(m):
         def step(d, n):

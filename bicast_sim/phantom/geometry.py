@@ -596,8 +596,8 @@ class Phantom:
         center = a + mid[:, None] * u + 0.5 * thickness[:, None] * out
         yaw = np.arctan2(u[:, 1], u[:, 0])
         return tuple(
-            WallBox((float(c[0]), float(c[1])), float(y), float(0.5 * (h - l)), float(0.5 * t))
-            for c, y, l, h, t in zip(center, yaw, lo, hi, thickness, strict=True)
+            WallBox((float(c[0]), float(c[1])), float(y), float(0.5 * (h - s0)), float(0.5 * t))
+            for c, y, s0, h, t in zip(center, yaw, lo, hi, thickness, strict=True)
         )
 
     def wall_mesh(

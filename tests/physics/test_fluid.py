@@ -7,7 +7,6 @@ MuJoCo directly with known external forces.
 import math
 
 import mujoco
-import numpy as np
 import pytest
 
 from bicast_sim.physics import fluid, units
