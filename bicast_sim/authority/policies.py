@@ -1,0 +1,139 @@
+"""Authority policies behind one small interface: ``reset()``, then ``act(context) -> (α_L, α_R)``
+once per control step.
+
+The context carries what the paper's network sees (frames, grip-intent features, the safety metrics
+[IoU, d_min]) and the state. The baselines of the paper use little of it:
+
+| name | α_L, α_R |
+|---|---|
+| ``manual`` | 0, 0: the operator alone |
+| ``fixed`` | 0.5, 0.5 |
+| ``discrete`` | 0.7, 0.7, switched hard to 0 (and kept there for the episode) once the robot is closer than 5 mm to the goal |
+| ``autonomous`` | 1, 1: the planner alone, the autonomy layer's reference mode (not a shared-control condition) |
+
+Your own policy: any class with ``reset()`` and ``act(context)``, named by import path,
+``load_policy("mypkg.mymodule:MyPolicy")``. Shared-control blending clips α to [0, 0.9] and reports it.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class AuthorityContext:
+    """What an authority policy may look at, per control step.
+
+    - ``time_s``: simulated time.
+    - ``frames``: (f, H, W, 3) uint8 microscope frames, oldest first (may be None when not rendered).
+    - ``intent_features``: (2, 3) per hand [F (N), ΔF (N), σ (N)] from ``operators.fsr``.
+    - ``safety``: (2,) [IoU (visible mask vs silhouette, 0-1), d_min (mm, robot to nearest wall)].
+    - ``goal_distance_mm``, ``robot_pose`` (x mm, y mm, yaw rad), ``tips_mm`` (2, 3).
+    - ``extra``: anything else a condition provides (e.g. privileged quantities for an oracle).
+    """
+
+    time_s: float
+    goal_distance_mm: float
+    robot_pose: np.ndarray
+    tips_mm: np.ndarray
+    intent_features: np.ndarray = field(default_factory=lambda: np.zeros((2, 3)))
+    safety: np.ndarray = field(default_factory=lambda: np.array([1.0, np.inf]))
+    frames: np.ndarray | None = None
+    extra: dict = field(default_factory=dict)
+
+
+@runtime_checkable
+class AuthorityPolicy(Protocol):
+    name: str
+
+    def reset(self) -> None: ...
+
+    def act(self, context: AuthorityContext) -> np.ndarray: ...
+
+
+class _Constant:
+    name = "constant"
+    alpha = 0.0
+
+    def reset(self) -> None:
+        pass
+
+    def act(self, context: AuthorityContext) -> np.ndarray:
+        return np.full(2, self.alpha)
+
+
+class ManualPolicy(_Constant):
+    """α = 0 on both arms: manual teleoperation."""
+
+    name = "manual"
+    alpha = 0.0
+
+
+class AutonomousPolicy(_Constant):
+    """α = 1 on both arms: full autonomy, the reference mode (outside the shared-control bound)."""
+
+    name = "autonomous"
+    alpha = 1.0
+
+
+class FixedPolicy(_Constant):
+    """A constant α on both arms (the paper's fixed condition: 0.5)."""
+
+    name = "fixed"
+
+    def __init__(self, alpha: float = 0.5):
+        if not np.isfinite(alpha) or not 0.0 <= alpha <= 1.0:
+            raise ValueError(f"FixedPolicy alpha must be in [0, 1], got {alpha!r}")
+        self.alpha = float(alpha)
+
+
+class DiscretePolicy:
+    """α = 0.7 on both arms until the robot first comes within 5 mm of the goal, then 0 for the rest
+    of the episode: the paper's discrete switching baseline (the operator takes over near the goal)."""
+
+    name = "discrete"
+
+    def __init__(self, alpha: float = 0.7, switch_distance_mm: float = 5.0):
+        if not 0.0 <= alpha <= 1.0 or not switch_distance_mm > 0:
+            raise ValueError("DiscretePolicy needs alpha in [0, 1] and switch_distance_mm > 0")
+        self.alpha, self.switch_distance_mm = float(alpha), float(switch_distance_mm)
+        self.reset()
+
+    def reset(self) -> None:
+        self.switched = False
+
+    def act(self, context: AuthorityContext) -> np.ndarray:
+        if not np.isfinite(context.goal_distance_mm):
+            raise ValueError(f"goal distance must be finite, got {context.goal_distance_mm!r}")
+        self.switched |= context.goal_distance_mm < self.switch_distance_mm
+        return np.zeros(2) if self.switched else np.full(2, self.alpha)
+
+
+BUILTIN = {"manual": ManualPolicy, "fixed": FixedPolicy, "discrete": DiscretePolicy, "autonomous": AutonomousPolicy}
+
+
+def load_policy(spec: str, **kwargs) -> AuthorityPolicy:
+    """A policy by name (``manual``, ``fixed``, ``discrete``, ``autonomous``) or import path
+    (``package.module:ClassName``); keyword arguments go to its constructor."""
+    if not isinstance(spec, str) or not spec:
+        raise ValueError(f"policy must be a name or 'module:Class', got {spec!r}")
+    if spec in BUILTIN:
+        return BUILTIN[spec](**kwargs)
+    if ":" not in spec:
+        raise ValueError(f"unknown policy {spec!r}: use one of {sorted(BUILTIN)} or 'package.module:ClassName'")
+    module_name, _, attr = spec.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ValueError(f"policy {spec!r}: cannot import module {module_name!r}: {exc}") from None
+    cls = getattr(module, attr, None)
+    if cls is None:
+        raise ValueError(f"policy {spec!r}: module {module_name!r} has no {attr!r}")
+    policy = cls(**kwargs)
+    if not isinstance(policy, AuthorityPolicy):
+        raise ValueError(f"policy {spec!r} must provide name, reset() and act(context)")
+    return policy

@@ -1,0 +1,1 @@
+"""Synthetic operators and their interface to the platform: the grip-force intent pipeline (``fsr``)."""
