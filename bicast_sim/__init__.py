@@ -8,10 +8,12 @@ Layers (dependency direction physics → env → control/operators → study):
 """
 
 import os as _os
+import sys as _sys
 
-# Headless machines render through EGL; MuJoCo picks its OpenGL backend when it is first imported,
-# so choose here, before anything imports mujoco, unless the user already chose or has a display.
-if "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY"):
+# Headless Linux machines render through EGL; MuJoCo picks its OpenGL backend when it is first
+# imported, so choose here, before anything imports mujoco, unless the user already chose or has a
+# display (EGL is a Linux backend: elsewhere MuJoCo's own default stays).
+if _sys.platform.startswith("linux") and "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY"):
     _os.environ["MUJOCO_GL"] = "egl"
 
 import gymnasium as _gym  # noqa: E402
