@@ -10,6 +10,7 @@ The context carries what the paper's network sees (frames, grip-intent features,
 | ``fixed`` | 0.5, 0.5 |
 | ``discrete`` | 0.7, 0.7, switched hard to 0 (and kept there for the episode) once the robot is closer than 5 mm to the goal |
 | ``autonomous`` | 1, 1: the planner alone, the autonomy layer's reference mode (not a shared-control condition) |
+| ``oracle`` | a privileged context rule from the paper's four annotation factors, three synthetic annotators averaged (``bicast_sim.authority.oracle``) |
 
 Your own policy: any class with ``reset()`` and ``act(context)``, named by import path,
 ``load_policy("mypkg.mymodule:MyPolicy")``. Shared-control blending clips α to [0, 0.9] and reports it.
@@ -123,8 +124,12 @@ def load_policy(spec: str, **kwargs) -> AuthorityPolicy:
         raise ValueError(f"policy must be a name or 'module:Class', got {spec!r}")
     if spec in BUILTIN:
         return BUILTIN[spec](**kwargs)
+    if spec == "oracle":  # privileged: needs phantom= and route= (see bicast_sim.authority.oracle)
+        from bicast_sim.authority.oracle import OraclePolicy
+
+        return OraclePolicy(**kwargs)
     if ":" not in spec:
-        raise ValueError(f"unknown policy {spec!r}: use one of {sorted(BUILTIN)} or 'package.module:ClassName'")
+        raise ValueError(f"unknown policy {spec!r}: use one of {sorted([*BUILTIN, 'oracle'])} or 'package.module:ClassName'")
     module_name, _, attr = spec.partition(":")
     try:
         module = importlib.import_module(module_name)
