@@ -76,3 +76,29 @@ def haptic_force(
     clamped = norm > config.force_limit_N
     scale = np.where(clamped, config.force_limit_N / np.maximum(norm, 1e-300), 1.0)
     return HapticForce(repulsion_N=rep, guidance_N=guide, total_N=total * scale[:, None], clamped=clamped)
+
+
+@dataclass(frozen=True)
+class HapticInputs:
+    """Per arm (left, right): the clearance d (mm) of the robot end that arm holds, the unit normal
+    away from the nearest wall there, and e_path (mm), from that end to the nearest path point."""
+
+    distance_mm: np.ndarray
+    normal: np.ndarray
+    path_error_mm: np.ndarray
+
+
+def haptic_inputs(twin, path) -> HapticInputs:
+    """The inputs of ``haptic_force`` from the twin's state and a reference path (anything with
+    ``project(p) -> s`` and ``point_at(s)``: a ``PlannedPath`` or the phantom's ``Route``). Each arm
+    is paired with the robot magnet nearest its tip, whichever end that is."""
+    x, y, yaw = twin.robot_pose()
+    axis = np.array([np.cos(yaw), np.sin(yaw)])
+    offset = twin.config.robot.magnet_offset_mm
+    magnets = np.array([[x, y]]) + np.array([[-offset], [offset]]) * axis  # tail, head
+    tips = twin.tips_mm()[:, :2]
+    ends = magnets[np.argmin(np.linalg.norm(tips[:, None, :] - magnets[None, :, :], axis=2), axis=1)]
+    distance = np.asarray(twin.phantom.signed_distance_mm(ends), dtype=float) - twin.config.robot.radius_mm
+    normal = np.asarray(twin.phantom.wall_normal(ends), dtype=float)
+    nearest = np.array([path.point_at(float(path.project(p))) for p in ends])
+    return HapticInputs(distance_mm=distance, normal=normal, path_error_mm=nearest - ends)

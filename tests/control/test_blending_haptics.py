@@ -55,3 +55,24 @@ def test_haptic_blend_fades_guidance_with_alpha_and_respects_the_device_limit():
     np.testing.assert_allclose(strong.total_N[1], [3.3, 0.0])  # direction kept
     with pytest.raises(ValueError, match="alpha"):
         haptic_force([1.0, 1.0], n, err, [0.0])
+
+
+def test_haptic_inputs_from_the_twin():
+    import math
+
+    from bicast_sim.control.haptics import haptic_inputs
+    from bicast_sim.phantom import Phantom, phantom_from_dict
+    from bicast_sim.physics.twin import Twin
+
+    straight = {"name": "s", "start": "a", "nodes": {"a": [-9.0, 0.0], "b": [9.0, 0.0]}, "targets": {"A": "b"},
+                "vessels": [{"from": "a", "to": "b", "width_mm": 3.0}]}
+    twin = Twin(Phantom(phantom_from_dict(straight)))
+    twin.reset([0.0, 0.5, 0.0])  # 0.5 mm towards the +y wall (at y = 1.5)
+    route = twin.phantom.route("A")
+    h = haptic_inputs(twin, route)
+    np.testing.assert_allclose(h.distance_mm, [1.5 - 0.5 - 0.6] * 2, atol=1e-6)
+    np.testing.assert_allclose(h.normal, [[0.0, -1.0], [0.0, -1.0]], atol=1e-6)  # away from that wall
+    np.testing.assert_allclose(h.path_error_mm, [[0.0, -0.5], [0.0, -0.5]], atol=1e-6)
+    twin.reset([0.0, 0.0, math.pi])  # turned round: the left tip now holds the other magnet
+    h = haptic_inputs(twin, route)
+    assert h.distance_mm.shape == (2,) and np.all(h.distance_mm > 0.8)
