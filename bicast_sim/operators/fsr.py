@@ -103,3 +103,43 @@ class IntentPipeline:
             clipped=clipped,
             features=features,
         )
+
+
+@dataclass(frozen=True)
+class FsrSensorConfig:
+    """An Interlink FSR 400 read through a 10-bit ADC (datasheet figures, HUMAN_MODEL_NOTES [checked]):
+    0.2-20 N range, ±2 % repeatability, ≈10 % hysteresis, drift < 5 % per decade of time. The
+    power-law conductance is calibrated away by the paper's known-weight calibration, so the model
+    works in newtons: what remains is noise, hysteresis, drift, the range and the ADC step."""
+
+    range_N: tuple[float, float] = (0.2, 20.0)
+    repeatability: float = 0.02  # relative SD of a reading
+    hysteresis: float = 0.10  # fraction of the last change still missing in the reading (lag)
+    drift_per_decade: float = 0.03  # relative drift per decade of loaded time (free within the < 5 %)
+    adc_bits: int = 10
+
+
+class FsrSensor:
+    """Turns the true grip forces (2,) N into FSR readings (2,) N, seeded."""
+
+    def __init__(self, config: FsrSensorConfig = FsrSensorConfig(), seed: int = 0):
+        self.config = config
+        self.rng = np.random.default_rng(seed)
+        self.reset()
+
+    def reset(self) -> None:
+        self._reading = np.zeros(2)
+        self._loaded_s = np.zeros(2)
+
+    def read(self, force_N, dt_s: float) -> np.ndarray:
+        cfg = self.config
+        f = _pair(force_N, "force_N")
+        lo, hi = cfg.range_N
+        self._loaded_s += np.where(f > lo, dt_s, 0.0)
+        drift = 1.0 + cfg.drift_per_decade * np.log10(1.0 + self._loaded_s)
+        target = f * drift * (1.0 + cfg.repeatability * self.rng.normal(size=2))
+        # Hysteresis as a lag: the reading closes (1 − h) of the gap to the new force each sample.
+        self._reading = self._reading + (1.0 - cfg.hysteresis) * (target - self._reading)
+        reading = np.where(f < lo, 0.0, np.clip(self._reading, 0.0, hi))  # below threshold: no reading
+        step = hi / (2**cfg.adc_bits - 1)
+        return np.round(reading / step) * step

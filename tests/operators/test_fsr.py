@@ -44,3 +44,20 @@ def test_sliding_window_and_features():
     assert out[0].features[:, 1].tolist() == [0.0, 0.0]  # no previous sample: no change
     pipe.reset()
     np.testing.assert_allclose(pipe.update([4.0, 4.0]).intent_smoothed, [1.0, 1.0])
+
+
+def test_fsr_sensor_noise_range_and_quantisation():
+    from bicast_sim.operators.fsr import FsrSensor, FsrSensorConfig
+
+    sensor = FsrSensor(seed=1)
+    readings = np.array([sensor.read([2.0, 0.1], 1 / 30) for _ in range(300)])
+    assert np.all(readings[:, 1] == 0.0)  # below the 0.2 N threshold
+    steady = readings[50:, 0]
+    assert steady.mean() == pytest.approx(2.0, rel=0.08)  # drift stays within a few percent
+    assert 0.01 < steady.std() / steady.mean() < 0.04  # ≈ the 2 % repeatability
+    step = 20.0 / 1023
+    np.testing.assert_allclose(readings[:, 0] / step, np.round(readings[:, 0] / step), atol=1e-9)
+    again = FsrSensor(seed=1)
+    assert np.array_equal(again.read([2.0, 0.1], 1 / 30), readings[0])
+    saturated = FsrSensor(FsrSensorConfig(hysteresis=0.0, repeatability=0.0, drift_per_decade=0.0))
+    assert saturated.read([25.0, 5.0], 1 / 30).tolist() == [pytest.approx(20.0, abs=step), pytest.approx(5.0, abs=step)]
