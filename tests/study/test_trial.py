@@ -1,0 +1,44 @@
+"""One study trial on the real twin: operator, planner, policy, blending, haptics and intent wired."""
+
+import numpy as np
+import pytest
+
+from bicast_sim.authority import load_policy
+from bicast_sim.env import NavigateEnv
+from bicast_sim.operators.fsr import FsrCalibration
+from bicast_sim.operators.human import SyntheticOperator
+from bicast_sim.operators.population import draw_population
+from bicast_sim.study.trial import run_trial
+
+
+@pytest.fixture(scope="module")
+def operator_params():
+    return draw_population(8, 2, seed=0)[0]
+
+
+def _trial(params, condition, seed=1):
+    env = NavigateEnv(task="A")
+    op = SyntheticOperator(params, env.task.route, env.twin.config, env.control_dt_s, trial_index=0, seed=seed)
+    cal = FsrCalibration((params.grip_baseline_N,) * 2, (params.override_grip_N,) * 2)
+    return run_trial(env, op, load_policy(condition), cal, seed=seed)
+
+
+def test_fixed_authority_trial_reaches_the_target(operator_params):
+    result = _trial(operator_params, "fixed")
+    log, m = result.log, result.metrics
+    assert m.success and m.completion_time_s < 60.0
+    np.testing.assert_allclose(log["alpha"], 0.5)
+    n = len(log["time_s"])
+    assert all(len(v) == n for v in log.values())
+    # The blended command drove the robot: its path length matches the logged poses.
+    path_cm = np.sum(np.linalg.norm(np.diff(log["robot_pose"][:, :2], axis=0), axis=1)) / 10
+    assert m.path_length_cm == pytest.approx(path_cm, rel=0.05)
+    assert np.all((0.0 <= log["iou"]) & (log["iou"] <= 1.0))
+    assert result.corrective_effort_mm_s > 0
+
+
+def test_trials_are_reproducible(operator_params):
+    a, b = _trial(operator_params, "manual", seed=4), _trial(operator_params, "manual", seed=4)
+    assert np.array_equal(a.log["robot_pose"], b.log["robot_pose"])
+    assert a.metrics == b.metrics
+    np.testing.assert_allclose(a.log["alpha"], 0.0)
