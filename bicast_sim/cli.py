@@ -119,6 +119,52 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_benchmark(args: argparse.Namespace) -> int:
+    """Run the synthetic user study and write trials.csv, summary.json and report.md."""
+    from tqdm import tqdm
+
+    from bicast_sim.study.benchmark import CONDITIONS, TASKS, StudyConfig, parse_list, run_study
+    from bicast_sim.study.protocol import study_trials
+
+    tasks = parse_list(args.task, TASKS, "task")
+    if args.phantom and args.task == "all":
+        from bicast_sim.phantom import Phantom
+
+        tasks = tuple(Phantom.from_file(args.phantom).spec.targets)
+    config = StudyConfig(
+        conditions=parse_list(args.condition, CONDITIONS, "condition"),
+        tasks=tasks,
+        participants=args.participants,
+        experienced=min(args.experienced, args.participants),
+        seed=args.seed,
+        phantom=args.phantom,
+    )
+    from bicast_sim.env.tasks import resolve_task
+
+    for task in config.tasks:  # fail fast on an unknown task, before any trial runs
+        resolve_task(task, config.phantom)
+    total = len(study_trials(list(config.conditions), list(config.tasks), config.participants, config.seed))
+    start = time.perf_counter()
+    with tqdm(total=total, unit="trial", desc="benchmark") as bar:
+        summary = run_study(config, args.out, workers=args.workers, progress=bar.update)
+    print(f"{total} trials in {time.perf_counter() - start:.0f} s -> {args.out}/trials.csv, summary.json, report.md")
+    for task, entry in summary["per_task"].items():
+        rates = ", ".join(f"{c} {100 * s['success_rate']:.0f} %" for c, s in entry["conditions"].items())
+        print(f"  task {task}: success {rates}")
+    return 0
+
+
+def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--condition", default="all", help="manual, fixed, discrete, oracle, comma-separated, 'all', or package.module:Class")
+    parser.add_argument("--task", default="all", help="A, B, C, comma-separated or 'all' (with --phantom: that file's targets)")
+    parser.add_argument("--participants", type=int, default=8)
+    parser.add_argument("--experienced", type=int, default=2, help="how many of the participants are experienced")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default="study", help="output folder (an interrupted run resumes there)")
+    parser.add_argument("--phantom", help="phantom file (.toml/.json); --task then names its targets")
+    parser.add_argument("--workers", type=int, default=1, help="processes (results are identical for any count)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="bicast", description=__doc__.splitlines()[0])
     parser.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
@@ -149,6 +195,9 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--width", type=int, default=1600, help="costmap resolution, px")
     plan.add_argument("--height", type=int, default=1200)
     plan.set_defaults(func=cmd_plan)
+    bench = sub.add_parser("benchmark", help="the synthetic user study: conditions x tasks x participants")
+    add_benchmark_arguments(bench)
+    bench.set_defaults(func=cmd_benchmark)
     return parser
 
 
@@ -163,6 +212,11 @@ def main(argv: list[str] | None = None) -> int:
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"bicast: error: {message}", file=sys.stderr)
         return 2
+
+
+def benchmark_main(argv: list[str] | None = None) -> int:
+    """The ``benchmark`` console command (same as ``bicast benchmark``)."""
+    return main(["benchmark", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ path. Full autonomy (α = 1) runs these commands alone; the shared-control condi
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -131,6 +132,7 @@ def run_autonomous_episode(env, seed: int | None = None, costmap: Costmap | None
     }
 
 
+@functools.lru_cache(maxsize=32)
 def arm_assignment_for(task: str, phantom=None) -> str:
     """Which robot end the left arm must hold for ``task`` ("tail" or "head"), from a plan made at
     the task's nominal start (the arms cannot pass each other)."""

@@ -51,4 +51,4 @@ def visible_iou(twin) -> float:
     """IoU of the robot's visible footprint with its full silhouette, in [0, 1]."""
     robot = robot_footprint(twin)
     visible = robot.difference(occluders_footprint(twin))
-    return float(visible.area / robot.area)
+    return float(min(1.0, max(0.0, visible.area / robot.area)))  # (areas can round a hair past 1)

@@ -1,0 +1,287 @@
+"""The ``benchmark`` study: synthetic participants × conditions × tasks, metrics and statistics.
+
+    benchmark --condition all --task all --participants 8 --seed 0 --out study/ --workers 2
+    benchmark --condition fixed,oracle --task C --out study_c/
+    benchmark --condition mypkg.mymodule:MyPolicy --phantom my.toml --task X --out mine/
+
+Writes ``DIR/trials.csv`` (a row per trial), ``DIR/summary.json`` (per condition and task: mean and SD
+of each metric, success rate; Friedman, Kendall's W and Bonferroni-corrected Wilcoxon pairs when
+several conditions ran) and ``DIR/report.md`` (the paper-style tables). Each finished trial is stored
+at once under ``DIR/trials/`` (metrics as JSON, trajectory as .npz, written atomically), so an
+interrupted run resumes where it stopped; results do not depend on ``--workers``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import multiprocessing
+import os
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from bicast_sim.study.metrics import smoothness_scores
+from bicast_sim.study.protocol import TrialSpec, study_trials
+from bicast_sim.study.stats import friedman, pairwise_wilcoxon
+
+CONDITIONS = ("manual", "fixed", "discrete", "oracle")  # the available conditions ("all")
+UNAVAILABLE = {"bicast": "the Bi-CAST network condition needs the trained authority network (not built yet)"}
+TASKS = ("A", "B", "C")
+METRICS = ("completion_time_s", "path_length_cm", "avg_speed_cm_s", "collisions", "smoothness", "success")
+PROXIES = ("corrective_effort_mm_s", "override_grip_time_s")
+FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    conditions: tuple[str, ...]
+    tasks: tuple[str, ...]
+    participants: int = 8
+    experienced: int = 2
+    seed: int = 0
+    phantom: str | None = None
+
+    def __post_init__(self) -> None:
+        for c in self.conditions:
+            if c in UNAVAILABLE:
+                raise ValueError(f"condition {c!r} is unavailable: {UNAVAILABLE[c]}")
+            if c not in CONDITIONS and ":" not in c:
+                raise ValueError(f"unknown condition {c!r}: use {', '.join(CONDITIONS)}, 'all' or 'package.module:Class'")
+        if self.participants < 1 or not 0 <= self.experienced <= self.participants:
+            raise ValueError(f"need ≥ 1 participants and 0 ≤ experienced ≤ participants, got {self.participants}, {self.experienced}")
+
+
+def parse_list(value: str, available: tuple[str, ...], what: str) -> tuple[str, ...]:
+    items = tuple(v.strip() for v in value.split(",") if v.strip())
+    if not items:
+        raise ValueError(f"no {what} given")
+    return available if items == ("all",) else items
+
+
+# ----------------------------------------------------------------------------------------- trials
+def _policy(condition: str, task):
+    from bicast_sim.authority import load_policy
+
+    if condition == "oracle":
+        return load_policy("oracle", phantom=task.phantom, route=task.route)
+    return load_policy(condition)
+
+
+def run_one(config: StudyConfig, spec: TrialSpec) -> dict:
+    """Run one trial and return its record (metrics, proxies and the trajectory arrays)."""
+    from bicast_sim.control.autonomy import arm_assignment_for
+    from bicast_sim.env import NavigateEnv
+    from bicast_sim.operators.fsr import FsrCalibration
+    from bicast_sim.operators.human import SyntheticOperator
+    from bicast_sim.operators.population import draw_population
+    from bicast_sim.study.trial import run_trial
+
+    params = draw_population(config.participants, config.experienced, seed=config.seed)[spec.participant]
+    left_over = arm_assignment_for(spec.task, config.phantom)
+    env = NavigateEnv(task=spec.task, phantom=config.phantom, left_arm_over=left_over)
+    # Trials count per participant in protocol order: learning across the session.
+    trial_index = spec.order * len(config.tasks) + config.tasks.index(spec.task)
+    operator = SyntheticOperator(params, env.task.route, env.twin.config, env.control_dt_s, trial_index=trial_index, seed=spec.seed, left_over=left_over)
+    calibration = FsrCalibration((params.grip_baseline_N,) * 2, (params.override_grip_N,) * 2)
+    result = run_trial(env, operator, _policy(spec.condition, env.task), calibration, seed=spec.seed)
+    m = result.metrics
+    row = {**asdict(spec), "experienced": bool(params.experienced), "left_arm_over": result.left_arm_over}
+    row.update({k: getattr(m, k) for k in ("completion_time_s", "path_length_cm", "avg_speed_cm_s", "collisions", "ldlj", "success")})
+    row.update({"corrective_effort_mm_s": result.corrective_effort_mm_s, "override_grip_time_s": result.override_grip_time_s})
+    return {"row": row, "log": result.log}
+
+
+def _trial_paths(out: Path, spec: TrialSpec) -> tuple[Path, Path]:
+    return out / "trials" / f"{spec.key}.json", out / "trials" / f"{spec.key}.npz"
+
+
+def _save_trial(out: Path, spec: TrialSpec, record: dict) -> None:
+    js, npz = _trial_paths(out, spec)
+    tmp_npz = npz.with_name(npz.stem + ".partial.npz")
+    np.savez_compressed(tmp_npz, **record["log"])
+    os.replace(tmp_npz, npz)
+    tmp_js = js.with_suffix(".partial")
+    tmp_js.write_text(json.dumps(record["row"], default=_json_default))
+    os.replace(tmp_js, js)  # the JSON last: its presence means the trial is complete
+
+
+def _load_trial(out: Path, spec: TrialSpec) -> dict | None:
+    js, npz = _trial_paths(out, spec)
+    if not (js.is_file() and npz.is_file()):
+        return None
+    try:
+        row = json.loads(js.read_text())
+    except json.JSONDecodeError:
+        return None
+    return row if row.get("seed") == spec.seed else None
+
+
+def _json_default(value):
+    if isinstance(value, (np.integer, np.bool_)):
+        return value.item()
+    if isinstance(value, np.floating):
+        return float(value)
+    raise TypeError(f"not JSON serialisable: {type(value)}")
+
+
+def _worker(args):
+    config, spec, out = args
+    record = run_one(config, spec)
+    _save_trial(Path(out), spec, record)
+    return record["row"]
+
+
+def run_study(config: StudyConfig, out: str | Path, workers: int = 1, progress: Callable[[int], None] | None = None) -> dict:
+    """Run (or resume) the study into ``out``; returns the summary."""
+    out = Path(out)
+    (out / "trials").mkdir(parents=True, exist_ok=True)
+    meta = {"format_version": FORMAT_VERSION, **asdict(config)}
+    meta_path = out / "study.json"
+    if meta_path.exists():
+        previous = json.loads(meta_path.read_text())
+        if previous != json.loads(json.dumps(meta)):
+            raise ValueError(f"{out} holds a study with other settings ({previous}); use another --out")
+    else:
+        meta_path.write_text(json.dumps(meta, indent=2))
+    specs = study_trials(list(config.conditions), list(config.tasks), config.participants, config.seed)
+    rows: dict[str, dict] = {}
+    todo = []
+    for spec in specs:
+        done = _load_trial(out, spec)
+        if done is None:
+            todo.append(spec)
+        else:
+            rows[spec.key] = done
+            if progress:
+                progress(1)
+    if workers > 1 and len(todo) > 1:
+        # "spawn": workers start clean (no inherited MuJoCo or OpenGL state).
+        with multiprocessing.get_context("spawn").Pool(workers) as pool:
+            for row in pool.imap_unordered(_worker, [(config, s, str(out)) for s in todo]):
+                rows[f"p{row['participant']:02d}_{row['condition']}_{row['task']}"] = row
+                if progress:
+                    progress(1)
+    else:
+        for spec in todo:
+            rows[spec.key] = _worker((config, spec, str(out)))
+            if progress:
+                progress(1)
+    ordered = [rows[s.key] for s in specs]
+    _add_smoothness(ordered)
+    _write_csv(out / "trials.csv", ordered)
+    summary = summarise(ordered, config)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default))
+    (out / "report.md").write_text(report(summary))
+    return summary
+
+
+def _add_smoothness(rows: list[dict]) -> None:
+    """Smoothness: LDLJ min–max normalised across the trials compared (per task, all conditions)."""
+    for task in {r["task"] for r in rows}:
+        group = [r for r in rows if r["task"] == task]
+        ldlj = np.array([r["ldlj"] for r in group], dtype=float)
+        finite = np.isfinite(ldlj)
+        scores = np.full(len(group), np.nan)
+        if finite.any():
+            scores[finite] = smoothness_scores(ldlj[finite])
+        for r, s in zip(group, scores):
+            r["smoothness"] = float(s)
+
+
+def _write_csv(path: Path, rows: list[dict]) -> None:
+    tmp = path.with_suffix(".partial")
+    with tmp.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    os.replace(tmp, path)
+
+
+# ----------------------------------------------------------------------------------------- summary
+def summarise(rows: list[dict], config: StudyConfig) -> dict:
+    out: dict = {"conditions": list(config.conditions), "tasks": list(config.tasks), "participants": config.participants, "per_task": {}}
+    for task in config.tasks:
+        task_rows = [r for r in rows if r["task"] == task]
+        per_condition = {}
+        for c in config.conditions:
+            cr = sorted((r for r in task_rows if r["condition"] == c), key=lambda r: r["participant"])
+            stats = {}
+            for metric in (*METRICS, *PROXIES):
+                values = np.array([float(r[metric]) for r in cr], dtype=float)
+                stats[metric] = {"mean": _nan_none(np.nanmean(values)), "sd": _nan_none(np.nanstd(values, ddof=1) if len(values) > 1 else 0.0)}
+            stats["success_rate"] = float(np.mean([r["success"] for r in cr]))
+            per_condition[c] = stats
+        entry = {"conditions": per_condition}
+        if len(config.conditions) >= 2 and config.participants >= 2:
+            entry["statistics"] = _statistics(task_rows, config)
+        out["per_task"][task] = entry
+    return out
+
+
+def _nan_none(x) -> float | None:
+    x = float(x)
+    return None if math.isnan(x) else x
+
+
+def _statistics(task_rows: list[dict], config: StudyConfig) -> dict:
+    stats = {}
+    for metric in ("completion_time_s", "path_length_cm", "avg_speed_cm_s", "collisions", "smoothness"):
+        table = np.array(
+            [[float(next(r[metric] for r in task_rows if r["participant"] == p and r["condition"] == c)) for c in config.conditions] for p in range(config.participants)]
+        )
+        if not np.all(np.isfinite(table)):
+            stats[metric] = {"note": "not computed: a trial has no finite value"}
+            continue
+        entry: dict = {}
+        if len(config.conditions) >= 3:
+            fr = friedman(table)
+            entry["friedman"] = {"statistic": fr.statistic, "p_value": fr.p_value, "kendall_w": fr.kendall_w}
+        entry["pairs"] = [
+            {"a": pr.a, "b": pr.b, "statistic": pr.statistic, "p_value": pr.p_value, "p_adjusted": pr.p_adjusted, "significant": pr.significant}
+            for pr in pairwise_wilcoxon(table, list(config.conditions))
+        ]
+        stats[metric] = entry
+    return stats
+
+
+LABELS = {
+    "completion_time_s": "CT (s)",
+    "path_length_cm": "PL (cm)",
+    "avg_speed_cm_s": "Va (cm/s)",
+    "collisions": "CC",
+    "smoothness": "S",
+    "success": "success",
+}
+
+
+def report(summary: dict) -> str:
+    lines = ["# Synthetic study: objective metrics", ""]
+    lines.append(f"{summary['participants']} synthetic participants; conditions: {', '.join(summary['conditions'])}. Mean ± SD per condition.")
+    lines.append("Workload proxies (not NASA-TLX): corrective effort (mm/s of command change), override-grip time (s).")
+    for task, entry in summary["per_task"].items():
+        lines += ["", f"## Task {task}", "", "| condition | " + " | ".join(LABELS.values()) + " | effort | grip (s) |", "|---" * (len(LABELS) + 3) + "|"]
+        for c, s in entry["conditions"].items():
+            cells = []
+            for metric in METRICS:
+                m, sd = s[metric]["mean"], s[metric]["sd"]
+                cells.append("–" if m is None else (f"{100 * s['success_rate']:.0f} %" if metric == "success" else f"{m:.2f} ± {sd:.2f}"))
+            cells += [f"{s[p]['mean']:.1f}" if s[p]["mean"] is not None else "–" for p in PROXIES]
+            lines.append(f"| {c} | " + " | ".join(cells) + " |")
+        stats = entry.get("statistics")
+        if stats:
+            lines += ["", "| metric | Friedman χ² | p | Kendall's W | significant pairs (Wilcoxon, Bonferroni) |", "|---|---|---|---|---|"]
+            for metric, st in stats.items():
+                if "note" in st:
+                    lines.append(f"| {LABELS[metric]} | – | – | – | {st['note']} |")
+                    continue
+                fr = st.get("friedman")
+                pairs = ", ".join(f"{p['a']}–{p['b']} (p={p['p_adjusted']:.3f})" for p in st["pairs"] if p["significant"]) or "none"
+                if fr:
+                    lines.append(f"| {LABELS[metric]} | {fr['statistic']:.2f} | {fr['p_value']:.4f} | {fr['kendall_w']:.2f} | {pairs} |")
+                else:
+                    lines.append(f"| {LABELS[metric]} | – | – | – | {pairs} |")
+    return "\n".join(lines) + "\n"
