@@ -22,5 +22,9 @@ __version__ = "0.1.0"
 
 NAVIGATE_ID = "BiCAST/Navigate-v0"
 
+SHARED_CONTROL_ID = "BiCAST/SharedControl-v0"
+
 if NAVIGATE_ID not in _gym.registry:
     _gym.register(id=NAVIGATE_ID, entry_point="bicast_sim.env.navigate:NavigateEnv")
+if SHARED_CONTROL_ID not in _gym.registry:
+    _gym.register(id=SHARED_CONTROL_ID, entry_point="bicast_sim.env.shared_control:SharedControlEnv")

@@ -1,0 +1,167 @@
+"""``BiCAST/SharedControl-v0``: choose each arm's authority while a synthetic operator and the
+autonomous planner share the two manipulators."""
+
+from __future__ import annotations
+
+from collections import deque
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from bicast_sim.env.navigate import NavigateEnv
+
+
+class SharedControlEnv(gym.Env):
+    """Research on authority policies: the action is (α_L, α_R); the environment runs, per control
+    step, the autonomous pilot (u_robot), the haptic feedback with the current α, a seeded synthetic
+    operator (u_human and grip forces), the FSR intent pipeline, and the blending law
+    u_i = α_i·u_robot,i + (1 − α_i)·u_human,i on the twin (``bicast_sim.study.trial`` does the same
+    for the benchmark's conditions).
+
+    ## Action space
+    ``Box(0, 0.9, (2,), float32)``: α_L, α_R. Values outside are clipped and flagged in
+    ``info["alpha_clipped"]``; NaN raises ``ValueError``.
+
+    ## Observation space (the authority network's three input streams plus state)
+    | key | shape | unit | meaning |
+    |---|---|---|---|
+    | ``intent`` | (2, 3) | N | per hand [F, ΔF, σ] from the FSR pipeline (window 3) |
+    | ``safety`` | (2,) | –, mm | [IoU of the robot's visible footprint with its silhouette, d_min to the wall] |
+    | ``state`` | (12,) | mm, rad | robot pose (x, y, yaw), tips (2 × 3), goal (x, y), wall distance |
+    | ``frames`` | (f, H, W, 3) uint8 | – | the last ``frames`` microscope images at ``image_size`` (only with ``frames > 0``) |
+
+    ## Rewards and episode end
+    As ``BiCAST/Navigate-v0`` (progress, contact penalties, success bonus; terminates at the goal,
+    truncates at ``time_limit_s``); the terms are in ``info``.
+
+    ## Arguments
+    ``task``, ``phantom``, ``time_limit_s`` as ``Navigate-v0``; ``participant`` (index into the seeded
+    population of ``participants``, ``experienced`` of them experienced, drawn from ``population_seed``);
+    ``frames`` (window length, 0 = no images; the paper's network uses 4) and ``image_size``.
+
+    ## Version history
+    - v0: first release.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self,
+        task: str = "A",
+        phantom: str | Path | None = None,
+        participant: int = 0,
+        participants: int = 8,
+        experienced: int = 2,
+        population_seed: int = 0,
+        frames: int = 0,
+        image_size: tuple[int, int] = (224, 224),
+        time_limit_s: float = 60.0,
+        render_mode: str | None = None,
+    ):
+        from bicast_sim.control.autonomy import arm_assignment_for
+        from bicast_sim.operators.population import draw_population
+
+        population = draw_population(participants, experienced, seed=population_seed)
+        if not 0 <= participant < len(population):
+            raise ValueError(f"participant must be in [0, {len(population) - 1}], got {participant}")
+        if frames < 0:
+            raise ValueError(f"frames must be ≥ 0, got {frames}")
+        self.params = population[participant]
+        self.left_arm_over = arm_assignment_for(task, None if phantom is None else str(phantom))
+        self.inner = NavigateEnv(
+            task=task,
+            phantom=phantom,
+            time_limit_s=time_limit_s,
+            left_arm_over=self.left_arm_over,
+            obs_mode="both" if frames else "state",
+            image_size=image_size,
+            render_mode=render_mode,
+        )
+        self.render_mode, self.n_frames = render_mode, frames
+        self.metadata = {**self.metadata, "render_fps": self.inner.metadata["render_fps"]}
+        self.action_space = spaces.Box(0.0, 0.9, shape=(2,), dtype=np.float32)
+        entries = {
+            "intent": spaces.Box(-np.inf, np.inf, shape=(2, 3), dtype=np.float64),
+            "safety": spaces.Box(np.array([0.0, -10.0]), np.array([1.0, 10.0]), dtype=np.float64),
+            "state": spaces.Box(-np.inf, np.inf, shape=(12,), dtype=np.float64),
+        }
+        if frames:
+            w, h = image_size
+            entries["frames"] = spaces.Box(0, 255, shape=(frames, h, w, 3), dtype=np.uint8)
+        self.observation_space = spaces.Dict(entries)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        from bicast_sim.control.autonomy import AutonomousPilot, goal_for_plan
+        from bicast_sim.operators.fsr import FsrCalibration, FsrSensor, IntentPipeline
+        from bicast_sim.operators.human import SyntheticOperator
+
+        super().reset(seed=seed)
+        trial_seed = int(self.np_random.integers(2**62))
+        obs, info = self.inner.reset(seed=trial_seed, options=options)
+        twin = self.inner.twin
+        self.pilot = AutonomousPilot(twin, goal_for_plan(self.inner.task))
+        self.operator = SyntheticOperator(self.params, self.inner.task.route, twin.config, self.inner.control_dt_s, seed=trial_seed, left_over=self.left_arm_over)
+        p = self.params
+        self.intent = IntentPipeline(FsrCalibration((p.grip_baseline_N,) * 2, (p.override_grip_N,) * 2))
+        self.sensor = FsrSensor(seed=trial_seed)
+        self.alpha = np.zeros(2)
+        self.features = np.zeros((2, 3))
+        self._frames = deque(maxlen=max(1, self.n_frames))
+        self._info = info
+        return self._observation(obs), info
+
+    def step(self, action):
+        from bicast_sim.control.blending import ALPHA_MAX_SHARED, blend
+        from bicast_sim.control.haptics import haptic_force, haptic_inputs
+        from bicast_sim.operators.human import OperatorObservation
+
+        a = np.asarray(action, dtype=float).reshape(-1)
+        if a.shape != (2,) or not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be two finite authorities (α_L, α_R), got {action!r}")
+        clipped = (a < 0.0) | (a > ALPHA_MAX_SHARED)
+        self.alpha = np.clip(a, 0.0, ALPHA_MAX_SHARED)
+        twin, dt, info = self.inner.twin, self.inner.control_dt_s, self._info
+        u_robot = self.pilot.command(dt)
+        h = haptic_inputs(twin, self.pilot.path)
+        haptic = haptic_force(h.distance_mm, h.normal, h.path_error_mm, self.alpha)
+        act = self.operator.act(
+            OperatorObservation(
+                time_s=info["time_s"],
+                robot_pose=info["robot_pose"],
+                tips_mm=info["tips"],
+                haptic_force_N=haptic.total_N,
+                u_robot=u_robot,
+                alpha=self.alpha,
+                haptic_repulsion_N=haptic.repulsion_N,
+            )
+        )
+        self.features = self.intent.update(self.sensor.read(act.grip_force_N, dt)).features
+        command = blend(u_robot, act.u_human, self.alpha).command
+        obs, reward, terminated, truncated, info = self.inner.step(command.reshape(-1))
+        info = {**info, "alpha": self.alpha.copy(), "alpha_clipped": clipped, "u_human": act.u_human, "u_robot": u_robot, "grip_force_N": act.grip_force_N, "haptic_force_N": haptic.total_N}
+        self._info = info
+        return self._observation(obs), reward, terminated, truncated, info
+
+    def _observation(self, inner_obs: dict) -> dict:
+        from bicast_sim.render.occlusion import visible_iou
+
+        state = np.concatenate([inner_obs["robot_pose"], inner_obs["tips"].reshape(-1), inner_obs["goal"], inner_obs["wall_distance"]])
+        obs = {
+            "intent": self.features.copy(),
+            "safety": np.array([visible_iou(self.inner.twin), float(np.clip(inner_obs["wall_distance"][0], -10.0, 10.0))]),
+            "state": state,
+        }
+        if self.n_frames:
+            self._frames.append(inner_obs["pixels"])
+            while len(self._frames) < self.n_frames:
+                self._frames.appendleft(self._frames[0])
+            obs["frames"] = np.stack(self._frames)
+        return obs
+
+    def render(self):
+        return self.inner.render()
+
+    def close(self):
+        self.inner.close()
