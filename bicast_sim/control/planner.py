@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bicast_sim.control.costmap import Costmap
+from bicast_sim.phantom.polyline import Polyline
 
 log = logging.getLogger(__name__)
 
@@ -47,7 +48,7 @@ class ArmCollisionError(RuntimeError):
 
 
 @dataclass(frozen=True, eq=False)
-class PlannedPath:
+class PlannedPath(Polyline):
     """A planned centerline for the robot's centre.
 
     Attributes:
@@ -64,51 +65,8 @@ class PlannedPath:
     cost: float
 
     @property
-    def length_mm(self) -> float:
-        return float(self.arclength_mm[-1])
-
-    @property
     def min_clearance_mm(self) -> float:
         return float(self.clearance_mm.min())
-
-    def point_at(self, s_mm: float | np.ndarray) -> np.ndarray:
-        """Point(s) (mm) at arclength ``s_mm``, clipped to [0, length]; (2,) or (N, 2)."""
-        s = np.clip(np.asarray(s_mm, dtype=float), 0.0, self.length_mm)
-        x = np.interp(s, self.arclength_mm, self.points_mm[:, 0])
-        y = np.interp(s, self.arclength_mm, self.points_mm[:, 1])
-        return np.stack([x, y], axis=-1)
-
-    def tangent_at(self, s_mm: float | np.ndarray) -> np.ndarray:
-        """Unit tangent(s) in the direction of travel (the segment's, piecewise constant)."""
-        s = np.asarray(s_mm, dtype=float)
-        n = len(self.arclength_mm)
-        i = np.clip(np.searchsorted(self.arclength_mm, s, side="right") - 1, 0, n - 2)
-        d = self.points_mm[i + 1] - self.points_mm[i]
-        return d / np.linalg.norm(d, axis=-1, keepdims=True)
-
-    def _nearest(self, points_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
-        p = np.asarray(points_mm, dtype=float)
-        single = p.ndim == 1
-        p = p.reshape(-1, 2)
-        a, d = self.points_mm[:-1], np.diff(self.points_mm, axis=0)
-        seg = np.diff(self.arclength_mm)
-        rel = p[:, None, :] - a[None]
-        t = np.clip(np.einsum("nmk,mk->nm", rel, d) / seg**2, 0.0, 1.0)
-        dist2 = np.sum((rel - t[..., None] * d[None]) ** 2, axis=-1)
-        best = np.argmin(dist2, axis=1)
-        rows = np.arange(len(p))
-        s = self.arclength_mm[best] + t[rows, best] * seg[best]
-        return s, np.sqrt(dist2[rows, best]), single
-
-    def project(self, points_mm: np.ndarray) -> float | np.ndarray:
-        """Arclength (mm) of the path point nearest to each point; float for a (2,) input."""
-        s, _, single = self._nearest(points_mm)
-        return float(s[0]) if single else s
-
-    def distance_to(self, points_mm: np.ndarray) -> float | np.ndarray:
-        """Distance (mm) from each point to the path; float for a (2,) input."""
-        _, dist, single = self._nearest(points_mm)
-        return float(dist[0]) if single else dist
 
 
 def _polyline_arclength(points: np.ndarray) -> np.ndarray:

@@ -22,6 +22,7 @@ import trimesh
 from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
+from bicast_sim.phantom.polyline import Polyline
 from bicast_sim.phantom.spec import PhantomError, PhantomSpec, Point, VesselSpec, load_phantom
 
 log = logging.getLogger(__name__)
@@ -56,7 +57,7 @@ class UnknownTargetError(KeyError):
 
 
 @dataclass(frozen=True, eq=False)
-class Route:
+class Route(Polyline):
     """A centerline route from the start node to a target node.
 
     Attributes:
@@ -78,45 +79,6 @@ class Route:
     width_mm: np.ndarray
     nodes: tuple[str, ...]
     bifurcations: tuple[str, ...]
-
-    @property
-    def length_mm(self) -> float:
-        """Total route length (mm)."""
-        return float(self.arclength_mm[-1])
-
-    def point_at(self, s_mm: float | np.ndarray) -> np.ndarray:
-        """Point(s) (mm) at arclength ``s_mm``, clipped to [0, length]; (2,) or (N, 2)."""
-        s = np.clip(np.asarray(s_mm, dtype=float), 0.0, self.length_mm)
-        x = np.interp(s, self.arclength_mm, self.points_mm[:, 0])
-        y = np.interp(s, self.arclength_mm, self.points_mm[:, 1])
-        return np.stack([x, y], axis=-1)
-
-    def tangent_at(self, s_mm: float | np.ndarray) -> np.ndarray:
-        """Unit tangent(s) in the direction of travel at arclength ``s_mm``; (2,) or (N, 2).
-
-        The tangent of the polyline segment containing ``s`` (piecewise constant).
-        """
-        s = np.asarray(s_mm, dtype=float)
-        i = np.clip(
-            np.searchsorted(self.arclength_mm, s, side="right") - 1, 0, len(self.arclength_mm) - 2
-        )
-        d = self.points_mm[i + 1] - self.points_mm[i]
-        return d / np.linalg.norm(d, axis=-1, keepdims=True)
-
-    def project(self, points_mm: np.ndarray) -> float | np.ndarray:
-        """Arclength (mm) of the route point nearest to each point; float for a (2,) input."""
-        p = np.asarray(points_mm, dtype=float)
-        single = p.ndim == 1
-        p = p.reshape(-1, 2)
-        a = self.points_mm[:-1]
-        d = self.points_mm[1:] - a
-        seg_len = np.diff(self.arclength_mm)
-        rel = p[:, None, :] - a[None, :, :]
-        t = np.clip(np.einsum("nmk,mk->nm", rel, d) / (seg_len**2), 0.0, 1.0)
-        dist2 = np.sum((rel - t[..., None] * d[None]) ** 2, axis=-1)
-        best = np.argmin(dist2, axis=1)
-        s = self.arclength_mm[best] + t[np.arange(len(p)), best] * seg_len[best]
-        return float(s[0]) if single else s
 
 
 @dataclass(frozen=True)
