@@ -93,63 +93,42 @@ class SharedControlEnv(gym.Env):
         self.observation_space = spaces.Dict(entries)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        from bicast_sim.control.autonomy import AutonomousPilot, goal_for_plan
-        from bicast_sim.operators.fsr import FsrCalibration, FsrSensor, IntentPipeline
+        from bicast_sim.operators.fsr import FsrCalibration
         from bicast_sim.operators.human import SyntheticOperator
+        from bicast_sim.operators.shared_control import SharedControlLoop
 
         super().reset(seed=seed)
         trial_seed = int(self.np_random.integers(2**62))
         obs, info = self.inner.reset(seed=trial_seed, options=options)
-        twin = self.inner.twin
-        self.pilot = AutonomousPilot(twin, goal_for_plan(self.inner.task))
-        self.operator = SyntheticOperator(self.params, self.inner.task.route, twin.config, self.inner.control_dt_s, seed=trial_seed, left_over=self.left_arm_over)
         p = self.params
-        self.intent = IntentPipeline(FsrCalibration((p.grip_baseline_N,) * 2, (p.override_grip_N,) * 2))
-        self.sensor = FsrSensor(seed=trial_seed)
-        self.alpha = np.zeros(2)
-        self.features = np.zeros((2, 3))
+        operator = SyntheticOperator(p, self.inner.task.route, self.inner.twin.config, self.inner.control_dt_s, seed=trial_seed, left_over=self.left_arm_over)
+        calibration = FsrCalibration((p.grip_baseline_N,) * 2, (p.override_grip_N,) * 2)
+        self.loop = SharedControlLoop(self.inner, operator, calibration, trial_seed, info)
         self._frames = deque(maxlen=max(1, self.n_frames))
-        self._info = info
         return self._observation(obs), info
 
     def step(self, action):
-        from bicast_sim.control.blending import ALPHA_MAX_SHARED, blend
-        from bicast_sim.control.haptics import haptic_force, haptic_inputs
-        from bicast_sim.operators.human import OperatorObservation
-
         a = np.asarray(action, dtype=float).reshape(-1)
         if a.shape != (2,) or not np.all(np.isfinite(a)):
             raise ValueError(f"action must be two finite authorities (α_L, α_R), got {action!r}")
-        clipped = (a < 0.0) | (a > ALPHA_MAX_SHARED)
-        self.alpha = np.clip(a, 0.0, ALPHA_MAX_SHARED)
-        twin, dt, info = self.inner.twin, self.inner.control_dt_s, self._info
-        u_robot = self.pilot.command(dt)
-        h = haptic_inputs(twin, self.pilot.path)
-        haptic = haptic_force(h.distance_mm, h.normal, h.path_error_mm, self.alpha)
-        act = self.operator.act(
-            OperatorObservation(
-                time_s=info["time_s"],
-                robot_pose=info["robot_pose"],
-                tips_mm=info["tips"],
-                haptic_force_N=haptic.total_N,
-                u_robot=u_robot,
-                alpha=self.alpha,
-                haptic_repulsion_N=haptic.repulsion_N,
-            )
-        )
-        self.features = self.intent.update(self.sensor.read(act.grip_force_N, dt)).features
-        command = blend(u_robot, act.u_human, self.alpha).command
-        obs, reward, terminated, truncated, info = self.inner.step(command.reshape(-1))
-        info = {**info, "alpha": self.alpha.copy(), "alpha_clipped": clipped, "u_human": act.u_human, "u_robot": u_robot, "grip_force_N": act.grip_force_N, "haptic_force_N": haptic.total_N}
-        self._info = info
-        return self._observation(obs), reward, terminated, truncated, info
+        step = self.loop.step(a)
+        info = {
+            **step.info,
+            "alpha": step.alpha,
+            "alpha_clipped": step.alpha_clipped,
+            "u_human": step.action.u_human,
+            "u_robot": step.u_robot,
+            "grip_force_N": step.action.grip_force_N,
+            "haptic_force_N": step.haptic.total_N,
+        }
+        return self._observation(step.observation), step.reward, step.terminated, step.truncated, info
 
     def _observation(self, inner_obs: dict) -> dict:
         from bicast_sim.render.occlusion import visible_iou
 
         state = np.concatenate([inner_obs["robot_pose"], inner_obs["tips"].reshape(-1), inner_obs["goal"], inner_obs["wall_distance"]])
         obs = {
-            "intent": self.features.copy(),
+            "intent": self.loop.features.copy(),
             "safety": np.array([visible_iou(self.inner.twin), float(np.clip(inner_obs["wall_distance"][0], -10.0, 10.0))]),
             "state": state,
         }
