@@ -132,6 +132,7 @@ class OraclePolicy:
     """
 
     name = "oracle"
+    uses_occlusion = True
 
     def __init__(self, phantom, route, seed: int = 0):
         self.phantom, self.route, self.seed = phantom, route, seed

@@ -32,7 +32,8 @@ class AuthorityContext:
     - ``time_s``: simulated time.
     - ``frames``: (f, H, W, 3) uint8 microscope frames, oldest first (may be None when not rendered).
     - ``intent_features``: (2, 3) per hand [F (N), ΔF (N), σ (N)] from ``operators.fsr``.
-    - ``safety``: (2,) [IoU (visible mask vs silhouette, 0-1), d_min (mm, robot to nearest wall)].
+    - ``safety``: (2,) [IoU (visible mask vs silhouette, 0-1), d_min (mm, robot to nearest wall)];
+      the IoU is NaN for policies that declare ``uses_occlusion = False``.
     - ``goal_distance_mm``, ``robot_pose`` (x mm, y mm, yaw rad), ``tips_mm`` (2, 3).
     - ``extra``: anything else a condition provides (e.g. privileged quantities for an oracle).
     """
@@ -59,6 +60,9 @@ class AuthorityPolicy(Protocol):
 class _Constant:
     name = "constant"
     alpha = 0.0
+    # Whether ``act`` reads the occlusion IoU of the context (computing it costs ~1 ms a step); a
+    # policy without this attribute is given it.
+    uses_occlusion = False
 
     def reset(self) -> None:
         pass
@@ -97,6 +101,7 @@ class DiscretePolicy:
     of the episode: the paper's discrete switching baseline (the operator takes over near the goal)."""
 
     name = "discrete"
+    uses_occlusion = False
 
     def __init__(self, alpha: float = 0.7, switch_distance_mm: float = 5.0):
         if not 0.0 <= alpha <= 1.0 or not switch_distance_mm > 0:

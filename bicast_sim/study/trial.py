@@ -58,6 +58,7 @@ def run_trial(env, operator, policy, calibration: FsrCalibration, seed: int, cos
     _, info = env.reset(seed=seed)
     loop = SharedControlLoop(base, operator, calibration, seed, info, costmap=costmap)
     policy.reset()
+    needs_iou = getattr(policy, "uses_occlusion", True)
     alpha = np.asarray(policy.act(_context(info, loop.features, 1.0)), dtype=float)
     log = TrialLog()
     done = False
@@ -65,7 +66,7 @@ def run_trial(env, operator, policy, calibration: FsrCalibration, seed: int, cos
         step = loop.step(alpha)
         info = step.info
         done = step.terminated or step.truncated
-        iou = visible_iou(base.twin)
+        iou = visible_iou(base.twin) if needs_iou else float("nan")
         log.time_s.append(info["time_s"])
         log.robot_pose.append(info["robot_pose"])
         log.tips_mm.append(info["tips"])

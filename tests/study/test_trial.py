@@ -33,7 +33,7 @@ def test_fixed_authority_trial_reaches_the_target(operator_params):
     # The blended command drove the robot: its path length matches the logged poses.
     path_cm = np.sum(np.linalg.norm(np.diff(log["robot_pose"][:, :2], axis=0), axis=1)) / 10
     assert m.path_length_cm == pytest.approx(path_cm, rel=0.05)
-    assert np.all((0.0 <= log["iou"]) & (log["iou"] <= 1.0))
+    assert np.all(np.isnan(log["iou"]))  # the fixed policy does not read the occlusion
     assert result.corrective_effort_mm_s > 0
 
 
@@ -42,3 +42,15 @@ def test_trials_are_reproducible(operator_params):
     assert np.array_equal(a.log["robot_pose"], b.log["robot_pose"])
     assert a.metrics == b.metrics
     np.testing.assert_allclose(a.log["alpha"], 0.0)
+
+
+def test_the_oracle_reads_the_occlusion(operator_params):
+    from bicast_sim.authority.oracle import OraclePolicy
+
+    env = NavigateEnv(task="A")
+    op = SyntheticOperator(operator_params, env.task.route, env.twin.config, env.control_dt_s, seed=2)
+    cal = FsrCalibration((operator_params.grip_baseline_N,) * 2, (operator_params.override_grip_N,) * 2)
+    result = run_trial(env, op, OraclePolicy(env.task.phantom, env.task.route), cal, seed=2)
+    iou = result.log["iou"]
+    assert np.all((0.0 <= iou) & (iou <= 1.0))
+    assert result.log["alpha"].std() > 0.01  # context-dependent authority
