@@ -128,11 +128,11 @@ def _json_default(value):
     raise TypeError(f"not JSON serialisable: {type(value)}")
 
 
-def _worker(args):
+def _worker(args) -> tuple[str, dict]:
     config, spec, out = args
     record = run_one(config, spec)
     _save_trial(Path(out), spec, record)
-    return record["row"]
+    return spec.key, record["row"]
 
 
 def run_study(config: StudyConfig, out: str | Path, workers: int = 1, progress: Callable[[int], None] | None = None) -> dict:
@@ -161,13 +161,13 @@ def run_study(config: StudyConfig, out: str | Path, workers: int = 1, progress: 
     if workers > 1 and len(todo) > 1:
         # "spawn": workers start clean (no inherited MuJoCo or OpenGL state).
         with multiprocessing.get_context("spawn").Pool(workers) as pool:
-            for row in pool.imap_unordered(_worker, [(config, s, str(out)) for s in todo]):
-                rows[f"p{row['participant']:02d}_{row['condition']}_{row['task']}"] = row
+            for key, row in pool.imap_unordered(_worker, [(config, s, str(out)) for s in todo]):
+                rows[key] = row
                 if progress:
                     progress(1)
     else:
         for spec in todo:
-            rows[spec.key] = _worker((config, spec, str(out)))
+            rows[spec.key] = _worker((config, spec, str(out)))[1]
             if progress:
                 progress(1)
     ordered = [rows[s.key] for s in specs]

@@ -45,7 +45,10 @@ class TrialSpec:
 
     @property
     def key(self) -> str:
-        return f"p{self.participant:02d}_{self.condition}_{self.task}"
+        """A file-name-safe identity, e.g. ``p03_fixed_C`` (a policy path's ':' and '.' become '-')."""
+        condition = "".join(c if c.isalnum() or c in "_-" else "-" for c in self.condition)
+        task = "".join(c if c.isalnum() or c in "_-" else "-" for c in self.task)
+        return f"p{self.participant:02d}_{condition}_{task}"
 
 
 def trial_seed(study_seed: int, participant: int, condition: str, task: str) -> int:
