@@ -198,6 +198,12 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("benchmark", help="the synthetic user study: conditions x tasks x participants")
     add_benchmark_arguments(bench)
     bench.set_defaults(func=cmd_benchmark)
+    from bicast_sim.datasets.cli import add_dataset_commands
+
+    add_dataset_commands(sub)
+    from bicast_sim.network.cli import add_parsers as add_network_parsers  # train, evaluate, search
+
+    add_network_parsers(sub)
     return parser
 
 
