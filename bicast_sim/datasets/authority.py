@@ -21,8 +21,9 @@ Per frame (control step, 30 Hz) it holds what an authority policy sees online an
 Labels come from ``authority.oracle`` (``annotation_factors`` with the geometric IoU, ``annotate``
 with a per-episode seeded generator), independent of the authority that drove the episode (see
 ``datasets.episodes`` for the driving authorities). Split as the paper: tasks A and C train; task B
-episodes divided into val then test, about 0.7 / 0.15 / 0.15 of the frames (by whole episodes, so the
-fractions are approximate); ``meta/info.json`` ``splits`` gives each split's episode range.
+episodes divided into val and test, 0.7 / 0.15 / 0.15 of the frames (each share is filled with whole
+episodes, so it overshoots by less than one episode); ``meta/info.json`` ``splits`` gives each split's
+episode range.
 
 Files (LeRobot v3.0): ``meta/info.json`` (written last: its presence marks the dataset complete; its
 ``bicast`` entry holds the format version, the build settings and every file's SHA-256),
@@ -68,9 +69,10 @@ TASK_TEXT = {
     "B": "steer the millirobot from the trunk entrance to target B (medium)",
     "C": "steer the millirobot from the trunk entrance to target C (hard)",
 }
-# Frame shares per task: B is divided into val and test (the paper's split, ≈ 0.7 / 0.15 / 0.15).
-TASK_SHARE = {"A": 0.35, "B": 0.30, "C": 0.35}
-VAL_SHARE = 0.15
+# Frame shares per episode stream: A and C train, B's even episodes val and odd ones test (the
+# paper's split by task, ≈ 0.7 / 0.15 / 0.15 of the frames).
+STREAM_SHARE = {"A": 0.35, "C": 0.35, "B/val": 0.15, "B/test": 0.15}
+STREAM_SPLIT = {"A": "train", "C": "train", "B/val": "val", "B/test": "test"}
 DATA_FILE = "data/chunk-000/file-000.parquet"
 EPISODES_FILE = "meta/episodes/chunk-000/file-000.parquet"
 TASKS_FILE = "meta/tasks.parquet"
@@ -101,7 +103,7 @@ class AuthorityBuildSettings:
     seed: int = 0
     image_size: int = 224
     full_size: tuple[int, int] | None = None  # (width, height) of the optional full microscope frame
-    time_limit_s: float = 40.0
+    time_limit_s: float = 30.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.frames, int) or self.frames < 3:
@@ -114,8 +116,8 @@ class AuthorityBuildSettings:
             raise ValueError(f"time_limit_s must be > 1 s, got {self.time_limit_s!r}")
 
     def budgets(self) -> dict[str, int]:
-        b = {t: round(self.frames * TASK_SHARE[t]) for t in TASKS}
-        b["B"] = self.frames - b["A"] - b["C"]
+        b = {t: round(self.frames * share) for t, share in STREAM_SHARE.items()}
+        b["B/test"] = self.frames - b["A"] - b["C"] - b["B/val"]
         return b
 
     def as_dict(self) -> dict:
@@ -191,8 +193,10 @@ def build_authority_dataset(root, settings: AuthorityBuildSettings = AuthorityBu
     manifest = BuildManifest.open_or_create(root, KIND, FORMAT_VERSION, settings.as_dict())
     resumed = len(manifest.shards)
 
-    def make_spec(task: str, k: int) -> EpisodeSpec:
-        return EpisodeSpec(task, k, settings.seed, settings.time_limit_s)
+    def make_spec(stream: str, k: int) -> EpisodeSpec:
+        if stream.startswith("B/"):  # B's val and test episodes: disjoint seeds (even, odd k)
+            return EpisodeSpec("B", 2 * k + (stream == "B/test"), settings.seed, settings.time_limit_s)
+        return EpisodeSpec(stream, k, settings.seed, settings.time_limit_s)
 
     selected = run_shards(
         manifest,
@@ -202,7 +206,6 @@ def build_authority_dataset(root, settings: AuthorityBuildSettings = AuthorityBu
         (settings.image_size, None if settings.full_size is None else tuple(settings.full_size)),
         workers=workers,
         progress=progress,
-        min_shards={"B": 2},  # B is divided into val and test
     )
     info = _finalize(root, manifest, settings, selected, build_seconds=time.perf_counter() - start)
     manifest.remove()
@@ -215,27 +218,17 @@ def _report(root: Path, info: dict, seconds: float, resumed: int) -> BuildReport
     return BuildReport(root, info["total_frames"], info["total_episodes"], split_frames, size_on_disk(root), seconds, resumed)
 
 
-def _order(selected: dict[str, list[str]], manifest: BuildManifest, settings: AuthorityBuildSettings) -> list[tuple[str, str]]:
-    """(key, split) in dataset order: train (A and C interleaved), then val, then test (B in order,
-    the first episodes to val until it holds ≥ 15 % of the frames)."""
+def _order(selected: dict[str, list[str]]) -> list[tuple[str, str]]:
+    """(key, split) in dataset order: train (A and C interleaved), then val, then test."""
     a, c = selected["A"], selected["C"]
     train = [k for pair in zip(a, c) for k in pair] + a[len(c):] + c[len(a):]
-    order = [(k, "train") for k in train]
-    val_target, val = VAL_SHARE * settings.frames, 0
-    b = selected["B"]
-    for i, key in enumerate(b):
-        # Keep at least one B episode for test.
-        split = "val" if (val < val_target and i < len(b) - 1) or i == 0 else "test"
-        if split == "val":
-            val += manifest.shards[key]["count"]
-        order.append((key, split))
-    return order
+    return [(k, "train") for k in train] + [(k, "val") for k in selected["B/val"]] + [(k, "test") for k in selected["B/test"]]
 
 
 def _finalize(root: Path, manifest: BuildManifest, settings: AuthorityBuildSettings, selected, build_seconds: float) -> dict:
     import pyarrow as pa
 
-    order = _order(selected, manifest, settings)
+    order = _order(selected)
     columns: dict[str, list] = {k: [] for k in (*NUMERIC, "timestamp", "frame_index", "episode_index", "index", "task_index", "next.done")}
     episodes, videos, full_videos = [], [], []
     index = 0

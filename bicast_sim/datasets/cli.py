@@ -42,6 +42,6 @@ def add_dataset_commands(sub) -> None:
     auth.add_argument("--seed", type=int, default=0)
     auth.add_argument("--image-size", type=int, default=224, help="policy camera frame, px (square)")
     auth.add_argument("--full-size", type=_size, default=None, help="also store the full microscope frame, WIDTHxHEIGHT (e.g. 1600x1200)")
-    auth.add_argument("--time-limit", type=float, default=40.0, help="simulated seconds per episode at most")
+    auth.add_argument("--time-limit", type=float, default=30.0, help="simulated seconds per episode at most")
     auth.add_argument("--workers", type=int, default=1, help="processes (the dataset is identical for any count)")
     auth.set_defaults(func=cmd_authority)

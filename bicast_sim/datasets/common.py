@@ -243,7 +243,8 @@ def run_shards(
     does not depend on ``workers`` or on interruptions; with ``workers > 1`` up to that many shards run
     at once in spawned processes (a few beyond the prefix may be computed and left unused). A task
     takes at least ``min_shards[task]`` shards (default 1).
-    ``progress(n)`` is called with each finished shard's count. Returns the selected keys per task.
+    ``progress(n)`` is called after each finished shard with the increase of the budget covered (it sums
+to the total budget, shards beyond the budgets not counted). Returns the selected keys per task.
     """
     known = manifest.shards
     min_shards = min_shards or {}
@@ -278,10 +279,25 @@ def run_shards(
             result[task] = keys
         return result
 
+    reported = [0]
+
+    def covered() -> int:
+        """Units of the budgets covered by finished shards of the prefixes (for progress)."""
+        total = 0
+        for task in budgets:
+            s, k = 0, 0
+            while s < budgets[task] and (key := make_spec(task, k).key) in known:
+                s += known[key]["count"]
+                k += 1
+            total += min(s, budgets[task])
+        return total
+
     def finish(spec, filename: str, info: dict) -> None:
         manifest.add(spec.key, filename, info)
         if progress is not None:
-            progress(int(info["count"]))
+            now = covered()
+            progress(now - reported[0])
+            reported[0] = now
 
     if workers <= 1:
         while (result := done()) is None:
