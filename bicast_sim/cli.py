@@ -89,6 +89,9 @@ def cmd_render(args: argparse.Namespace) -> int:
         start_noise=False,
         left_arm_over=left_over,
     )
+    from bicast_sim.viz.cli import wrap_render_env
+
+    env = wrap_render_env(env, args)  # --rerun FILE.rrd / --live: record the twin too
     if args.autonomous:
         actions = autonomous_actions(env)
     total = None if args.autonomous else len(actions) + 1
@@ -145,8 +148,10 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         resolve_task(task, config.phantom)
     total = len(study_trials(list(config.conditions), list(config.tasks), config.participants, config.seed))
     start = time.perf_counter()
-    with tqdm(total=total, unit="trial", desc="benchmark") as bar:
-        summary = run_study(config, args.out, workers=args.workers, progress=bar.update)
+    from bicast_sim.viz.cli import study_observers_for  # --rerun / --stream (nothing without them)
+
+    with study_observers_for(args, config) as observe, tqdm(total=total, unit="trial", desc="benchmark") as bar:
+        summary = run_study(config, args.out, workers=args.workers, progress=bar.update, observe=observe)
     print(f"{total} trials in {time.perf_counter() - start:.0f} s -> {args.out}/trials.csv, summary.json, report.md")
     for task, entry in summary["per_task"].items():
         rates = ", ".join(f"{c} {100 * s['success_rate']:.0f} %" for c, s in entry["conditions"].items())
@@ -163,6 +168,9 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="study", help="output folder (an interrupted run resumes there)")
     parser.add_argument("--phantom", help="phantom file (.toml/.json); --task then names its targets")
     parser.add_argument("--workers", type=int, default=1, help="processes (results are identical for any count)")
+    from bicast_sim.viz.cli import add_benchmark_arguments as add_twin_arguments
+
+    add_twin_arguments(parser)  # --rerun FILE.rrd, --stream PORT
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -187,6 +195,9 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--masks", action="store_true", help="add the robot's segmentation beside each frame")
     render.add_argument("--width", type=int, default=1600)
     render.add_argument("--height", type=int, default=1200)
+    from bicast_sim.viz.cli import add_render_arguments
+
+    add_render_arguments(render)  # --rerun FILE.rrd, --live spawn|web
     render.set_defaults(func=cmd_render)
     plan = sub.add_parser("plan", help="write the path-planning figure of a task (PNG)")
     plan.add_argument("--task", default="C", help="A, B, C (1/2/3, easy/medium/hard) or a target of --phantom")
@@ -198,6 +209,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("benchmark", help="the synthetic user study: conditions x tasks x participants")
     add_benchmark_arguments(bench)
     bench.set_defaults(func=cmd_benchmark)
+    from bicast_sim.study.figures import add_parser as add_figures_parser
+    from bicast_sim.study.tlx import add_parser as add_tlx_parser
+
+    add_figures_parser(sub)  # bicast figures --from STUDY_DIR
+    add_tlx_parser(sub)  # bicast tlx RESPONSES.csv
     from bicast_sim.datasets.cli import add_dataset_commands
 
     add_dataset_commands(sub)

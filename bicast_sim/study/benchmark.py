@@ -13,6 +13,7 @@ interrupted run resumes where it stopped; results do not depend on ``--workers``
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import math
@@ -71,8 +72,9 @@ def _policy(condition: str, task):
     return load_policy(condition)
 
 
-def run_one(config: StudyConfig, spec: TrialSpec) -> dict:
-    """Run one trial and return its record (metrics, proxies and the trajectory arrays)."""
+def run_one(config: StudyConfig, spec: TrialSpec, observers=()) -> dict:
+    """Run one trial and return its record (metrics, proxies and the trajectory arrays);
+    ``observers`` see every step (``run_trial``)."""
     from bicast_sim.control.autonomy import arm_assignment_for
     from bicast_sim.env import NavigateEnv
     from bicast_sim.operators.fsr import FsrCalibration
@@ -87,7 +89,7 @@ def run_one(config: StudyConfig, spec: TrialSpec) -> dict:
     trial_index = spec.order * len(config.tasks) + config.tasks.index(spec.task)
     operator = SyntheticOperator(params, env.task.route, env.twin.config, env.control_dt_s, trial_index=trial_index, seed=spec.seed, left_over=left_over)
     calibration = FsrCalibration((params.grip_baseline_N,) * 2, (params.override_grip_N,) * 2)
-    result = run_trial(env, operator, _policy(spec.condition, env.task), calibration, seed=spec.seed)
+    result = run_trial(env, operator, _policy(spec.condition, env.task), calibration, seed=spec.seed, observers=observers)
     m = result.metrics
     row = {**asdict(spec), "experienced": bool(params.experienced), "left_arm_over": result.left_arm_over}
     row.update({k: getattr(m, k) for k in ("completion_time_s", "path_length_cm", "avg_speed_cm_s", "collisions", "ldlj", "success")})
@@ -129,14 +131,17 @@ def _json_default(value):
 
 
 def _worker(args) -> tuple[str, dict]:
-    config, spec, out = args
-    record = run_one(config, spec)
+    config, spec, out, observe = args
+    # observe(spec): a context manager giving the trial's observers (bicast_sim.viz.study_hooks).
+    with observe(spec) if observe is not None else contextlib.nullcontext(()) as observers:
+        record = run_one(config, spec, observers)
     _save_trial(Path(out), spec, record)
     return spec.key, record["row"]
 
 
-def run_study(config: StudyConfig, out: str | Path, workers: int = 1, progress: Callable[[int], None] | None = None) -> dict:
-    """Run (or resume) the study into ``out``; returns the summary."""
+def run_study(config: StudyConfig, out: str | Path, workers: int = 1, progress: Callable[[int], None] | None = None, observe=None) -> dict:
+    """Run (or resume) the study into ``out``; returns the summary. ``observe`` (picklable, optional):
+    ``observe(spec)`` is a context manager giving each trial's step observers (rerun, stream)."""
     out = Path(out)
     (out / "trials").mkdir(parents=True, exist_ok=True)
     meta = {"format_version": FORMAT_VERSION, **asdict(config)}
@@ -161,13 +166,13 @@ def run_study(config: StudyConfig, out: str | Path, workers: int = 1, progress: 
     if workers > 1 and len(todo) > 1:
         # "spawn": workers start clean (no inherited MuJoCo or OpenGL state).
         with multiprocessing.get_context("spawn").Pool(workers) as pool:
-            for key, row in pool.imap_unordered(_worker, [(config, s, str(out)) for s in todo]):
+            for key, row in pool.imap_unordered(_worker, [(config, s, str(out), observe) for s in todo]):
                 rows[key] = row
                 if progress:
                     progress(1)
     else:
         for spec in todo:
-            rows[spec.key] = _worker((config, spec, str(out)))[1]
+            rows[spec.key] = _worker((config, spec, str(out), observe))[1]
             if progress:
                 progress(1)
     ordered = [rows[s.key] for s in specs]

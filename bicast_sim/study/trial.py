@@ -50,10 +50,12 @@ class TrialResult:
     left_arm_over: str
 
 
-def run_trial(env, operator, policy, calibration: FsrCalibration, seed: int, costmap=None) -> TrialResult:
+def run_trial(env, operator, policy, calibration: FsrCalibration, seed: int, costmap=None, observers=()) -> TrialResult:
     """Run one episode of ``env`` (a ``NavigateEnv`` whose ``left_arm_over`` suits its task) with the
     given operator (``reset()``, ``act(observation)``) and authority policy (``reset()``,
-    ``act(context)``)."""
+    ``act(context)``). Each of ``observers`` is called after every control step as
+    ``observer(env, loop, step, iou, policy)`` (the loop's ``SharedStep``; e.g. the rerun twin
+    recorder or the twin stream of ``bicast_sim.viz``); observers must not change the trial."""
     base = env.unwrapped
     _, info = env.reset(seed=seed)
     loop = SharedControlLoop(base, operator, calibration, seed, info, costmap=costmap)
@@ -79,6 +81,8 @@ def run_trial(env, operator, policy, calibration: FsrCalibration, seed: int, cos
         log.iou.append(iou)
         log.wall_distance_mm.append(info["wall_distance_mm"])
         log.contact.append(info["contact"])
+        for observe in observers:
+            observe(base, loop, step, iou, policy)
         alpha = np.asarray(policy.act(_context(info, step.intent.features, iou)), dtype=float)
     a = log.arrays()
     metrics = trial_metrics(a["time_s"], a["robot_pose"][:, :2], a["contact"], bool(info["success"]))

@@ -1,0 +1,30 @@
+"""The twin outside the simulator: rerun recordings and live viewing (``rerun_twin``), the external
+line-delimited JSON stream for viewers such as a Unity twin (``stream``), and the wrappers and
+observers that plug both into the environments and the study (``wrappers``, ``study_hooks``).
+
+Names are imported on first use, so ``import bicast_sim.viz`` stays cheap (rerun takes ~1 s)."""
+
+from importlib import import_module
+
+_WHERE = {
+    "ENTITIES": "rerun_twin",
+    "TwinLogger": "rerun_twin",
+    "default_blueprint": "rerun_twin",
+    "open_recording": "rerun_twin",
+    "telemetry_off": "rerun_twin",
+    "PROTOCOL": "stream",
+    "TwinStream": "stream",
+    "state_message": "stream",
+    "RerunRecorder": "wrappers",
+    "StreamPublisher": "wrappers",
+    "TrialRecorder": "wrappers",
+    "TrialStreamer": "wrappers",
+}
+
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str):
+    if name in _WHERE:
+        return getattr(import_module(f"bicast_sim.viz.{_WHERE[name]}"), name)
+    raise AttributeError(f"module 'bicast_sim.viz' has no attribute {name!r}")

@@ -1,0 +1,470 @@
+"""The digital twin in rerun: one recording per episode (or study), one timeline at the control rate.
+
+    from bicast_sim.viz import TwinLogger, open_recording
+    rec = open_recording("twin.rrd")                 # headless file; live="spawn" / live="web" to watch
+    logger = TwinLogger(rec)
+    logger.log_scene(env.twin, costmap=pilot.costmap)  # static: walls, oil, shapes, costmap image
+    logger.log_step(env.twin, time_s, alpha=..., haptic_N=..., ...)   # every control step
+    rec.flush(); rec.disconnect()
+
+Everything is in mm (rerun's scene unit is the mm here), the microscope frame (x right, y up, z up
+out of the lid). Entity paths (``ENTITIES`` lists them all):
+
+| path | archetype | what |
+|---|---|---|
+| ``world/phantom/walls`` | Mesh3D (static) | the phantom's side walls, floor to lid underside |
+| ``world/phantom/oil`` | Mesh3D (static) | the lumen (the red oil) at the floor |
+| ``world/robot`` | Transform3D | robot centre (x, y, z) and heading; children ``body`` (capsule), ``magnets`` (cylinders) |
+| ``world/tips/left``, ``world/tips/right`` | Transform3D | tip magnet centres; children ``magnet`` (cylinder) and ``shaft`` (line, 1 mm) |
+| ``world/plan/centerline`` | LineStrips3D | the planner's path of the robot centre (logged when it (re)plans) |
+| ``world/plan/left_tip_path``, ``world/plan/right_tip_path`` | LineStrips3D | the dual-tip waypoints of each arm |
+| ``world/magnetic/force``, ``world/magnetic/torque`` | Arrows3D | the magnetic wrench on the robot, at its centre (``FORCE_MM_PER_MN``, ``TORQUE_MM_PER_MN_MM``) |
+| ``world/magnetic/field`` | Arrows3D | flux density of both tips on a grid around the robot, at its height (``FIELD_MM_PER_MT``) |
+| ``world/haptics/left``, ``world/haptics/right`` | Arrows3D | each hand's haptic force, drawn at its tip (``HAPTIC_MM_PER_N``) |
+| ``costmap/image``, ``costmap/robot``, ``costmap/path`` | Image (static), Points2D, LineStrips2D | the planner's costmap (px of its mask, downsampled), robot and path on it |
+| ``microscope/rgb`` | EncodedImage (JPEG) | microscope frames, only when something rendered them |
+| ``signals/alpha/{left,right}`` | Scalars | α_L, α_R (after the [0, 0.9] bound) |
+| ``signals/alpha_chunk/{left,right}`` | BarChart | a policy's chunk predictions (attribute ``last_chunks``, (2, C)), when it exposes them |
+| ``signals/haptic_N/{left,right}`` | Scalars | |F_haptic| per hand (N) |
+| ``signals/fsr_N/{left,right}`` | Scalars | FSR force F per hand (N, after the sensor model) |
+| ``signals/intent/{left,right}`` | Scalars | the smoothed grip intent Ī ∈ [0, 1] |
+| ``signals/safety/iou``, ``signals/safety/d_min_mm`` | Scalars | the network's safety stream [IoU, d_min] |
+| ``signals/magnetic/lateral_mN``, ``signals/magnetic/vertical_mN`` | Scalars | the magnetic force's lateral and vertical parts |
+| ``signals/goal_distance_mm``, ``signals/contact`` | Scalars | distance to the goal, wall contact (0/1) |
+
+The timeline is ``time`` (simulated seconds, a duration); ``default_blueprint()`` lays the views out
+(3D twin, costmap and microscope, four plots). Telemetry: logging files needs none; before starting
+a viewer, ``telemetry_off()`` runs ``rerun analytics disable`` (the viewer's documented opt-out).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from bicast_sim.physics import magnetics, units
+from bicast_sim.physics.manipulator import ARMS, shaft_directions
+
+log = logging.getLogger(__name__)
+
+APP_ID = "bicast_sim"
+TIMELINE = "time"
+# Arrow scales (mm of arrow per unit of the quantity), chosen so typical values read at the robot's
+# 4 mm scale: the lateral trap force ~1-3 mN, the pull on the lid ~10-11 mN, the tips' field on a
+# 4 × 4 mm grid at the robot's height 4-14 mT (measured at the start of task A), haptic forces ≤ 3.3 N.
+FORCE_MM_PER_MN = 0.2
+TORQUE_MM_PER_MN_MM = 1.0
+FIELD_MM_PER_MT = 0.08
+HAPTIC_MM_PER_N = 1.0
+FIELD_GRID = 5  # field samples per side of the square grid around the robot
+FIELD_SPACING_MM = 1.0
+COSTMAP_MAX_WIDTH_PX = 400  # the costmap image is downsampled to at most this width
+FRAME_JPEG_QUALITY = 85
+
+COLOURS = {
+    "left": (230, 80, 60),
+    "right": (60, 130, 230),
+    "robot": (40, 40, 40),
+    "magnet": (150, 150, 160),
+    "walls": (235, 235, 228, 255),
+    "oil": (200, 40, 40, 110),
+    "plan": (20, 170, 90),
+    "force": (240, 180, 0),
+    "torque": (170, 70, 200),
+    "field": (110, 110, 110),
+}
+
+ENTITIES = (
+    "world/phantom/walls",
+    "world/phantom/oil",
+    "world/robot",
+    "world/robot/body",
+    "world/robot/magnets",
+    "world/tips/left",
+    "world/tips/left/magnet",
+    "world/tips/left/shaft",
+    "world/tips/right",
+    "world/tips/right/magnet",
+    "world/tips/right/shaft",
+    "world/plan/centerline",
+    "world/plan/left_tip_path",
+    "world/plan/right_tip_path",
+    "world/magnetic/force",
+    "world/magnetic/torque",
+    "world/magnetic/field",
+    "world/haptics/left",
+    "world/haptics/right",
+    "costmap/image",
+    "costmap/robot",
+    "costmap/path",
+    "microscope/rgb",
+    "signals/alpha/left",
+    "signals/alpha/right",
+    "signals/alpha_chunk/left",
+    "signals/alpha_chunk/right",
+    "signals/haptic_N/left",
+    "signals/haptic_N/right",
+    "signals/fsr_N/left",
+    "signals/fsr_N/right",
+    "signals/intent/left",
+    "signals/intent/right",
+    "signals/safety/iou",
+    "signals/safety/d_min_mm",
+    "signals/magnetic/lateral_mN",
+    "signals/magnetic/vertical_mN",
+    "signals/goal_distance_mm",
+    "signals/contact",
+)
+LIVE_MODES = ("spawn", "web")
+
+
+# ------------------------------------------------------------------------------------ recordings
+def default_blueprint() -> rrb.Blueprint:
+    """3D twin on the left; costmap and microscope in the middle; α, haptics/FSR, safety, magnetics plots."""
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(name="twin", origin="/world"),
+            rrb.Vertical(
+                rrb.Spatial2DView(name="costmap", origin="/costmap"),
+                rrb.Spatial2DView(name="microscope", origin="/microscope"),
+            ),
+            rrb.Vertical(
+                rrb.TimeSeriesView(name="authority α", origin="/signals/alpha"),
+                rrb.TimeSeriesView(name="haptic force (N)", origin="/signals/haptic_N"),
+                rrb.TimeSeriesView(name="FSR (N) and intent", contents=["/signals/fsr_N/**", "/signals/intent/**"]),
+                rrb.TimeSeriesView(name="safety", origin="/signals/safety"),
+                rrb.TimeSeriesView(name="magnetic force (mN), goal, contact", contents=["/signals/magnetic/**", "/signals/goal_distance_mm", "/signals/contact"]),
+                rrb.BarChartView(name="α chunk", origin="/signals/alpha_chunk"),
+            ),
+            column_shares=[3, 2, 2],
+        ),
+        rrb.TimePanel(state="expanded"),
+    )
+
+
+def rerun_executable() -> str:
+    """The ``rerun`` CLI of this environment (beside the Python interpreter, else on PATH)."""
+    beside = Path(sys.executable).with_name("rerun")
+    if beside.is_file():
+        return str(beside)
+    found = shutil.which("rerun")
+    if found is None:
+        raise FileNotFoundError("the rerun CLI is not installed (pip install rerun-sdk)")
+    return found
+
+
+_TELEMETRY_OFF = False
+
+
+def telemetry_off() -> None:
+    """Turn rerun's usage analytics off before a viewer starts (once per process).
+
+    The SDK that writes recordings sends none; the viewer does unless disabled, and its documented
+    opt-out is ``rerun analytics disable`` (it persists in the user's rerun config). OpenTelemetry
+    tracing of the SDK stays off (``TELEMETRY_ENABLED`` is never set to true here).
+    """
+    global _TELEMETRY_OFF
+    if _TELEMETRY_OFF:
+        return
+    os.environ.setdefault("TELEMETRY_ENABLED", "false")
+    result = subprocess.run([rerun_executable(), "analytics", "disable"], capture_output=True, text=True, timeout=60)
+    if result.returncode != 0:
+        raise RuntimeError(f"'rerun analytics disable' failed: {result.stderr.strip()}")
+    log.info("rerun viewer analytics disabled (rerun analytics disable)")
+    _TELEMETRY_OFF = True
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _wait_for_port(port: int, process: subprocess.Popen, timeout_s: float = 20.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if process.poll() is not None:
+            raise RuntimeError(f"the rerun viewer exited with code {process.returncode} before it listened on port {port}")
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=0.2):
+                return
+        except OSError:
+            time.sleep(0.1)
+    raise RuntimeError(f"the rerun viewer did not listen on 127.0.0.1:{port} within {timeout_s:.0f} s")
+
+
+def open_recording(
+    path: str | Path | None = None,
+    live: str | None = None,
+    *,
+    name: str = "twin",
+    recording_id: str | None = None,
+    port: int | None = None,
+    web_port: int | None = None,
+    blueprint: rrb.Blueprint | None = None,
+) -> rr.RecordingStream:
+    """A recording stream written to ``path`` (.rrd, headless) and/or shown live.
+
+    ``live="spawn"`` starts the native viewer; ``live="web"`` serves the web viewer over HTTP. Either
+    viewer is started by this function as a ``rerun`` process bound to 127.0.0.1 (never all
+    interfaces; the SDK's own ``serve_grpc``/``serve_web_viewer`` bind 0.0.0.0), and the recording
+    connects to it over gRPC; the web viewer's address is logged and printed. ``port`` / ``web_port``
+    default to free ports.
+    """
+    if path is None and live is None:
+        raise ValueError("give a recording file (path=...rrd), a live viewer (live='spawn' or 'web'), or both")
+    if live is not None and live not in LIVE_MODES:
+        raise ValueError(f"live must be one of {LIVE_MODES}, got {live!r}")
+    if path is not None and Path(path).suffix != ".rrd":
+        raise ValueError(f"rerun recordings end in .rrd, got {path}")
+    blueprint = blueprint or default_blueprint()
+    rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
+    rec.send_recording_name(name)
+    sinks = []
+    if path is not None:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        sinks.append(rr.FileSink(str(path)))
+    if live is not None:
+        telemetry_off()
+        port = port or _free_port()
+        command = [rerun_executable(), "--bind", "127.0.0.1", "--port", str(port)]
+        if live == "web":
+            web_port = web_port or _free_port()
+            command += ["--serve-web", "--web-viewer-port", str(web_port)]
+        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        _wait_for_port(port, process)
+        url = f"rerun+http://127.0.0.1:{port}/proxy"
+        sinks.append(rr.GrpcSink(url))
+        if live == "web":
+            print(f"rerun web viewer: http://127.0.0.1:{web_port}/?url=rerun%2Bhttp://127.0.0.1:{port}/proxy", flush=True)
+        log.info("rerun viewer (%s) pid %d on %s", live, process.pid, url)
+    rec.set_sinks(*sinks, default_blueprint=blueprint)
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    return rec
+
+
+# ------------------------------------------------------------------------------------ the logger
+def _yaw_quaternion(yaw: float) -> rr.Quaternion:
+    return rr.Quaternion(xyzw=[0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw)])
+
+
+_Z_TO_X = rr.RotationAxisAngle(axis=[0.0, 1.0, 0.0], degrees=90.0)  # turns a +z primitive onto +x
+
+
+def _scalar(rec: rr.RecordingStream, path: str, value) -> None:
+    value = float(value)
+    if math.isfinite(value):
+        rec.log(path, rr.Scalars([value]))
+
+
+def _costmap_image(costmap) -> tuple[np.ndarray, int]:
+    """RGB uint8 picture of the costmap (viridis over the finite cost, dark where the robot cannot
+    go) and the stride it was downsampled by."""
+    from matplotlib import colormaps
+
+    stride = max(1, math.ceil(costmap.cost.shape[1] / COSTMAP_MAX_WIDTH_PX))
+    cost = costmap.cost[::stride, ::stride]
+    finite = np.isfinite(cost)
+    image = np.full((*cost.shape, 3), 25, dtype=np.uint8)
+    if finite.any():
+        lo, hi = float(cost[finite].min()), float(cost[finite].max())
+        scaled = (cost[finite] - lo) / max(hi - lo, 1e-9)
+        image[finite] = (255 * colormaps["viridis"](scaled)[:, :3]).astype(np.uint8)
+    return image, stride
+
+
+class TwinLogger:
+    """Logs the twin's state to a rerun recording stream (entity paths in the module docstring).
+
+    ``log_scene`` once per phantom (static geometry), ``log_step`` each control step.
+    """
+
+    def __init__(self, recording: rr.RecordingStream, field_grid: int = FIELD_GRID, field_spacing_mm: float = FIELD_SPACING_MM):
+        if field_grid < 0:
+            raise ValueError(f"field_grid must be ≥ 0, got {field_grid}")
+        self.rec = recording
+        self.field_grid, self.field_spacing_mm = int(field_grid), float(field_spacing_mm)
+        self._scene_of = None
+        self._path_logged = None
+        self._plan_logged = None
+        self._costmap = None
+        self._costmap_stride = 1
+        self.time_offset_s = 0.0  # added to the twin's time (episodes follow one another)
+
+    # ------------------------------------------------------------------------------ static
+    def log_scene(self, twin, costmap=None) -> None:
+        """The phantom walls and oil, the robot's and tips' shapes, the costmap image (static)."""
+        rec, cfg = self.rec, twin.config
+        if self._scene_of is not twin.phantom:
+            walls = twin.phantom.wall_mesh(height_mm=cfg.channel.depth_mm, bottom_mm=cfg.floor_top_mm)
+            rec.log(
+                "world/phantom/walls",
+                rr.Mesh3D(vertex_positions=walls.vertices, triangle_indices=walls.faces, vertex_normals=walls.vertex_normals, albedo_factor=COLOURS["walls"]),
+                static=True,
+            )
+            import trimesh
+            from shapely.geometry.polygon import orient
+
+            oil = trimesh.creation.extrude_polygon(orient(twin.phantom.lumen, 1.0), 0.02)
+            oil.apply_translation([0.0, 0.0, cfg.floor_top_mm])
+            rec.log("world/phantom/oil", rr.Mesh3D(vertex_positions=oil.vertices, triangle_indices=oil.faces, albedo_factor=COLOURS["oil"]), static=True)
+            robot = cfg.robot
+            rec.log(
+                "world/robot/body",
+                rr.Capsules3D(
+                    lengths=[2 * robot.capsule_half_length_mm],
+                    radii=[robot.radius_mm],
+                    translations=[[-robot.capsule_half_length_mm, 0.0, 0.0]],
+                    rotation_axis_angles=[_Z_TO_X],
+                    colors=[COLOURS["robot"]],
+                ),
+                static=True,
+            )
+            off = robot.magnet_offset_mm
+            rec.log(
+                "world/robot/magnets",
+                rr.Cylinders3D(
+                    lengths=[robot.magnet.length_mm] * 2,
+                    radii=[0.5 * robot.magnet.diameter_mm + 0.01] * 2,  # just outside the body, to be seen
+                    centers=[[-off, 0.0, 0.0], [off, 0.0, 0.0]],
+                    rotation_axis_angles=[_Z_TO_X, _Z_TO_X],
+                    colors=[COLOURS["magnet"], (200, 30, 30)],
+                    labels=["tail", "head"],
+                ),
+                static=True,
+            )
+            directions = shaft_directions(cfg.manipulator)
+            top = np.array([0.0, 0.0, 0.5 * cfg.tip_magnet.length_mm])
+            for arm, d in zip(ARMS, directions, strict=True):
+                rec.log(
+                    f"world/tips/{arm}/magnet",
+                    rr.Cylinders3D(lengths=[cfg.tip_magnet.length_mm], radii=[0.5 * cfg.tip_magnet.diameter_mm], centers=[[0.0, 0.0, 0.0]], colors=[COLOURS[arm]]),
+                    static=True,
+                )
+                rec.log(
+                    f"world/tips/{arm}/shaft",
+                    rr.LineStrips3D([[top, top - cfg.manipulator.shaft_length_mm * d]], radii=[0.5 * cfg.manipulator.shaft_diameter_mm], colors=[COLOURS[arm]]),
+                    static=True,
+                )
+            self._scene_of = twin.phantom
+        if costmap is not None and costmap is not self._costmap:
+            image, self._costmap_stride = _costmap_image(costmap)
+            rec.log("costmap/image", rr.Image(image), static=True)
+            self._costmap = costmap
+
+    # ------------------------------------------------------------------------------ per step
+    def set_time(self, time_s: float) -> None:
+        self.rec.set_time(TIMELINE, duration=self.time_offset_s + float(time_s))
+
+    def log_plan(self, path=None, plan=None) -> None:
+        """The planner's centerline (``PlannedPath``) and dual-tip waypoints (``DualTipPlan``), when new."""
+        rec = self.rec
+        if path is not None and path is not self._path_logged:
+            z = np.zeros((len(path.points_mm), 1))
+            rec.log("world/plan/centerline", rr.LineStrips3D([np.hstack([path.points_mm, z])], radii=[0.05], colors=[COLOURS["plan"]]))
+            if self._costmap is not None:
+                px = self._costmap.calibration.to_px(path.points_mm) / self._costmap_stride
+                rec.log("costmap/path", rr.LineStrips2D([px], colors=[(255, 255, 255)]))
+            self._path_logged = path
+        if plan is not None and plan is not self._plan_logged:
+            rec.log("world/plan/left_tip_path", rr.LineStrips3D([plan.left_tips], radii=[0.04], colors=[COLOURS["left"]]))
+            rec.log("world/plan/right_tip_path", rr.LineStrips3D([plan.right_tips], radii=[0.04], colors=[COLOURS["right"]]))
+            self._plan_logged = plan
+
+    def log_step(
+        self,
+        twin,
+        *,
+        time_s: float | None = None,
+        alpha=None,
+        haptic_N=None,
+        fsr_N=None,
+        intent=None,
+        safety=None,
+        goal_distance_mm: float | None = None,
+        contact: bool | None = None,
+        frame: np.ndarray | None = None,
+        chunks=None,
+        path=None,
+        plan=None,
+    ) -> None:
+        """One control step. Only ``twin`` is needed; each optional value is logged when given:
+        ``alpha`` (2,), ``haptic_N`` (2, 2) forces per hand, ``fsr_N`` (2,), ``intent`` (2,),
+        ``safety`` [IoU, d_min mm], ``frame`` an RGB microscope image, ``chunks`` (2, C)."""
+        rec = self.rec
+        self.set_time(twin.time_s if time_s is None else time_s)
+        self.log_plan(path, plan)
+        x, y, yaw = twin.robot_pose()
+        z = twin.robot_height_mm()
+        rec.log("world/robot", rr.Transform3D(translation=[x, y, z], quaternion=_yaw_quaternion(yaw)))
+        tips = twin.tips_mm()
+        for arm, tip in zip(ARMS, tips, strict=True):
+            rec.log(f"world/tips/{arm}", rr.Transform3D(translation=tip))
+        if self._costmap is not None:
+            px = self._costmap.calibration.to_px(np.array([[x, y]])) / self._costmap_stride
+            rec.log("costmap/robot", rr.Points2D(px, radii=[3.0], colors=[(255, 60, 60)]))
+
+        wrench = twin.magnetic_wrench()
+        centre = np.array([x, y, z])
+        force_mN = wrench.force_uN * 1e-3
+        rec.log("world/magnetic/force", rr.Arrows3D(vectors=[FORCE_MM_PER_MN * force_mN], origins=[centre], colors=[COLOURS["force"]], radii=[0.04]))
+        rec.log("world/magnetic/torque", rr.Arrows3D(vectors=[TORQUE_MM_PER_MN_MM * wrench.torque_uNmm * 1e-3], origins=[centre], colors=[COLOURS["torque"]], radii=[0.04]))
+        _scalar(rec, "signals/magnetic/lateral_mN", wrench.lateral_force_uN * 1e-3)
+        _scalar(rec, "signals/magnetic/vertical_mN", wrench.vertical_force_uN * 1e-3)
+        if self.field_grid:
+            points, field_mT = self.field_samples(twin, centre)
+            rec.log("world/magnetic/field", rr.Arrows3D(vectors=FIELD_MM_PER_MT * field_mT, origins=points, colors=[COLOURS["field"]], radii=[0.015]))
+
+        if alpha is not None:
+            a = np.asarray(alpha, dtype=float).reshape(2)
+            for arm, v in zip(ARMS, a, strict=True):
+                _scalar(rec, f"signals/alpha/{arm}", v)
+        if haptic_N is not None:
+            h = np.asarray(haptic_N, dtype=float).reshape(2, -1)
+            vectors = np.zeros((2, 3))
+            vectors[:, : min(3, h.shape[1])] = h[:, :3]
+            for k, arm in enumerate(ARMS):
+                rec.log(f"world/haptics/{arm}", rr.Arrows3D(vectors=[HAPTIC_MM_PER_N * vectors[k]], origins=[tips[k]], colors=[COLOURS[arm]], radii=[0.05]))
+                _scalar(rec, f"signals/haptic_N/{arm}", np.linalg.norm(h[k]))
+        for name, values in (("fsr_N", fsr_N), ("intent", intent)):
+            if values is not None:
+                for arm, v in zip(ARMS, np.asarray(values, dtype=float).reshape(2), strict=True):
+                    _scalar(rec, f"signals/{name}/{arm}", v)
+        if safety is not None:
+            iou, d_min = np.asarray(safety, dtype=float).reshape(2)
+            _scalar(rec, "signals/safety/iou", iou)
+            _scalar(rec, "signals/safety/d_min_mm", d_min)
+        if goal_distance_mm is not None:
+            _scalar(rec, "signals/goal_distance_mm", goal_distance_mm)
+        if contact is not None:
+            _scalar(rec, "signals/contact", float(bool(contact)))
+        if chunks is not None:
+            c = np.asarray(chunks, dtype=float)
+            if c.ndim == 2 and c.shape[0] == 2:
+                for arm, row in zip(ARMS, c, strict=True):
+                    rec.log(f"signals/alpha_chunk/{arm}", rr.BarChart(row, color=COLOURS[arm]))
+        if frame is not None:
+            rec.log("microscope/rgb", rr.Image(np.ascontiguousarray(frame)).compress(jpeg_quality=FRAME_JPEG_QUALITY))
+
+    def field_samples(self, twin, centre_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Grid points (P, 3) mm around the robot at its height and the tips' flux density there (P, 3) mT."""
+        n, s = self.field_grid, self.field_spacing_mm
+        offsets = (np.arange(n) - 0.5 * (n - 1)) * s
+        gx, gy = np.meshgrid(offsets, offsets)
+        points = np.stack([centre_mm[0] + gx.ravel(), centre_mm[1] + gy.ravel(), np.full(n * n, centre_mm[2])], axis=1)
+        # Tip magnet centres and magnetisation axes (each site's z axis), as the twin's wrench uses them.
+        tip_pos = twin.data.site_xpos[twin.tip_sites] * units.M_PER_MM
+        tip_axis = twin.data.site_xmat[twin.tip_sites].reshape(-1, 3, 3)[:, :, 2]
+        b_T = magnetics.tip_field(tip_pos, tip_axis, points * units.M_PER_MM, twin.config.tip_magnet)
+        return points, b_T * 1e3
