@@ -78,11 +78,7 @@ def _smoothstep(x: float, lo: float, hi: float) -> float:
 
 def curvature_radius_mm(route, s_mm: float, window_mm: float = CURVATURE_WINDOW_MM) -> float:
     """Radius (mm) of the circle through the route points at s − w, s, s + w (inf on a straight)."""
-    length = route.length_mm
-    a, b, c = (route.point_at(min(length, max(0.0, s))) for s in (s_mm - window_mm, s_mm, s_mm + window_mm))
-    ab, bc, ca = np.linalg.norm(b - a), np.linalg.norm(c - b), np.linalg.norm(a - c)
-    cross = abs((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
-    return float("inf") if cross < 1e-12 else float(ab * bc * ca / (2.0 * cross))
+    return route.curvature_radius_mm(s_mm, window_mm)
 
 
 def annotation_factors(phantom, route, robot_pose, iou: float) -> AnnotationFactors:

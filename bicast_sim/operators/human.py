@@ -8,8 +8,10 @@ At every control step ``SyntheticOperator.act(obs)`` turns an ``OperatorObservat
    operator's position noise; the operator sees the newest frame older than its visual delay.
 2. **Reference.** Like the pilot, a reference advances along the operator's *own* copy of the route
    (the true centerline plus a smooth lateral offset, ``route_offset_mm``) at the preferred speed
-   (steering law: speed ∝ channel width, with the trial's learning), only while the perceived robot
-   is within ``hold_error_mm`` of it. The desired tips are the trap tips of the route pose one
+   (steering law: speed ∝ channel width, with the trial's learning, slowed in tight turns by the
+   speed–curvature power law), only while the perceived robot is within ``hold_error_mm`` of it;
+   when it has waited ``retry_after_s`` for the robot, the reference backs off ``retry_backoff_mm``
+   and the operator tries again (out of a wrong branch, off a wall). The desired tips are the trap tips of the route pose one
    submovement ahead (left arm over the tail by default: reach = magnet offset + tip axial offset,
    height = tips.height_mm), plus ``correction_gain`` × the perceived position error.
 3. **Intermittent control.** One attention token: the attended arm starts a minimum-jerk
@@ -54,7 +56,6 @@ ROUTE_TAPER_MM = 2.0  # the remembered route's offset fades to zero this close t
 ROUTE_WAVELENGTHS_MM = (5.0, 20.0)  # range of the remembered route's offset wavelengths
 MIN_ROBOT_COMMAND_MM_S = 0.1  # u_robot slower than this expresses no direction
 MIN_ALPHA_FOR_DISAGREEMENT = 0.05  # below this authority the robot's command does not act
-HEADING_BASE_MM = 0.5  # the route heading is taken over ± this arclength
 
 
 def _array(value, shape, name: str) -> np.ndarray:
@@ -260,6 +261,8 @@ class SyntheticOperator:
         self._grip_drift = np.zeros(2)
         self._grip = np.full(2, p.grip_baseline_N)
         self._disagree_s = np.zeros(2)
+        self._held_s = 0.0  # how long the reference has waited for the perceived robot (s)
+        self.retries = 0  # back-offs this trial
 
     def _step_tremor(self) -> np.ndarray:
         a1, a2 = self._ar
@@ -272,17 +275,29 @@ class SyntheticOperator:
         return new
 
     def preferred_speed_mm_s(self, s_mm: float) -> float:
-        """Steering-law speed (mm/s) at arclength ``s_mm`` of the remembered route, this trial."""
+        """Preferred speed (mm/s) at arclength ``s_mm`` of the remembered route, this trial: the
+        steering law (∝ channel width), slowed in tight turns by the speed–curvature power law."""
+        p = self.params
         width = float(np.interp(s_mm, self.route.arclength_mm, self.route.width_mm))
-        return min(self.params.max_speed_mm_s, self.speed_per_width * width, self.speed_limit_mm_s)
+        radius = self.route.curvature_radius_mm(s_mm)
+        turn = min(1.0, (radius / p.curvature_ref_mm) ** (1.0 / 3.0))
+        return min(p.max_speed_mm_s, self.speed_per_width * width * turn, self.speed_limit_mm_s)
 
     def _route_pose(self, s_mm: float) -> np.ndarray:
-        p = self.route.point_at(s_mm)
-        a, b = (
-            self.route.point_at(s_mm - HEADING_BASE_MM),
-            self.route.point_at(s_mm + HEADING_BASE_MM),
-        )
-        return np.array([p[0], p[1], math.atan2(b[1] - a[1], b[0] - a[0])])
+        """The pose the operator aims the robot at around arclength ``s_mm``: heading along the chord
+        between the route points under the robot's two magnets, centre halfway between the route
+        point and that chord's midpoint. In a bend a rod tangent at its middle pushes both ends
+        into the outer wall and a chord pushes its middle into the inner one; this pose keeps the
+        middle and the ends equally close to the channel's centre (what someone keeping the whole
+        robot "in the middle of the channel" does; a modelling choice)."""
+        # the window shrinks at the route's ends (the pose there is the route point itself); the
+        # heading is taken over at least ± 0.5 mm
+        h = min(self.config.robot.magnet_offset_mm, s_mm, self.route.length_mm - s_mm)
+        p, a, b = (self.route.point_at(s) for s in (s_mm, s_mm - h, s_mm + h))
+        centre = 0.5 * (p + 0.5 * (a + b))
+        ha = max(h, 0.5)
+        a, b = self.route.point_at(s_mm - ha), self.route.point_at(s_mm + ha)
+        return np.array([centre[0], centre[1], math.atan2(b[1] - a[1], b[0] - a[0])])
 
     # ------------------------------------------------------------------ one step
     def _perceive(self, obs: OperatorObservation) -> np.ndarray:
@@ -307,11 +322,22 @@ class SyntheticOperator:
         if self.s_ref_mm is None:
             self.s_ref_mm = float(self.route.project(perceived[:2]))
         ref_xy = self.route.point_at(self.s_ref_mm)
-        if np.hypot(*(ref_xy - perceived[:2])) < p.hold_error_mm:
+        s_robot = float(self.route.project(perceived[:2]))
+        # go on while the robot keeps up (or is already past the reference along the route)
+        if np.hypot(*(ref_xy - perceived[:2])) < p.hold_error_mm or s_robot > self.s_ref_mm:
             self.s_ref_mm = min(
                 self.route.length_mm, self.s_ref_mm + self.preferred_speed_mm_s(self.s_ref_mm) * dt
             )
             ref_xy = self.route.point_at(self.s_ref_mm)
+            self._held_s = 0.0
+        else:
+            self._held_s += dt
+            if self._held_s >= p.retry_after_s - 1e-9:  # stuck: back off and try again
+                # back from where the robot is along the route, not from the (held) reference
+                behind = min(self.s_ref_mm, s_robot)
+                self.s_ref_mm = max(0.0, behind - p.retry_backoff_mm)
+                ref_xy = self.route.point_at(self.s_ref_mm)
+                self._held_s, self.retries = 0.0, self.retries + 1
         s_aim = min(
             self.route.length_mm,
             self.s_ref_mm + self.preferred_speed_mm_s(self.s_ref_mm) * p.submovement_s,

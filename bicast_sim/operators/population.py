@@ -56,6 +56,16 @@ class OperatorParams:
         speed_per_width_1_s: preferred speed along the route per mm of channel width (mm/s per mm).
             Free parameter: fit to the manual condition.
         max_speed_mm_s: cap on the preferred speed (mm/s). Free parameter.
+        curvature_ref_mm: in turns tighter than this radius (mm) the preferred speed drops as
+            (R / curvature_ref_mm)^(1/3): the speed–curvature power law of hand movements (v ∝ R^(1/3),
+            the "two-thirds power law", Lacquaniti, Terzuolo & Viviani 1983, Acta Psychol 54:115);
+            the reference radius is free.
+    Recovery (a designed rule: people who see the robot stuck back off and try again; the values
+    are free)
+        retry_after_s: when the perceived robot has stayed further than ``hold_error_mm`` from the
+            reference for this long (s), the operator moves the reference back by
+            ``retry_backoff_mm`` (mm) along its route and drives the robot there before going on
+            (out of a wrong branch, off a wall it is stuck on).
     Motor noise
         tremor_hz: physiological tremor frequency (Hz), 8–12 Hz (Riviere, Rader & Khosla 1997;
             Lakie 2015).
@@ -121,6 +131,10 @@ class OperatorParams:
     # speed
     speed_per_width_1_s: float = 0.4
     max_speed_mm_s: float = 2.0
+    curvature_ref_mm: float = 4.0
+    # recovery
+    retry_after_s: float = 2.0
+    retry_backoff_mm: float = 1.5
     # motor noise
     tremor_hz: float = 10.0
     tremor_hand_rms_mm: float = 0.1
@@ -157,7 +171,7 @@ class OperatorParams:
     def __post_init__(self) -> None:
         positive = (
             "visual_delay_s", "deadzone_mm", "refractory_s", "open_loop_s", "submovement_s", "correction_gain",
-            "hold_error_mm", "speed_per_width_1_s", "max_speed_mm_s", "tremor_hz", "motion_scale", "drift_tau_s",
+            "hold_error_mm", "speed_per_width_1_s", "max_speed_mm_s", "curvature_ref_mm", "retry_after_s", "retry_backoff_mm", "tremor_hz", "motion_scale", "drift_tau_s",
             "hand_mass_kg", "hand_damping_Ns_m", "hand_stiffness_N_m", "grip_baseline_N", "grip_drift_tau_s",
             "grip_tau_s", "disagreement_s", "learning_trials",
         )  # fmt: skip
@@ -280,9 +294,11 @@ def draw_operator(
     return replace(nominal, operator_id=operator_id, seed=seed, experienced=experienced, **values)
 
 
-def draw_population(n: int = 8, n_experienced: int = 2, seed: int = 0) -> list[OperatorParams]:
+def draw_population(
+    n: int = 8, n_experienced: int = 2, seed: int = 0, nominal: OperatorParams = OperatorParams()
+) -> list[OperatorParams]:
     """``n`` operators, ``n_experienced`` of them experienced (which ids: drawn from ``seed``);
-    operator ``i``'s parameters come from (``seed``, ``i``) only."""
+    operator ``i``'s parameters come from (``seed``, ``i``) and ``nominal`` only."""
     if not isinstance(n, int) or n < 1:
         raise ValueError(f"n must be a positive integer, got {n!r}")
     if not isinstance(n_experienced, int) or not 0 <= n_experienced <= n:
@@ -290,7 +306,7 @@ def draw_population(n: int = 8, n_experienced: int = 2, seed: int = 0) -> list[O
     if not isinstance(seed, int) or seed < 0:
         raise ValueError(f"seed must be an integer ≥ 0, got {seed!r}")
     experienced = set(np.random.default_rng([seed, 0xE4BE]).permutation(n)[:n_experienced].tolist())
-    return [draw_operator(i, i in experienced, seed) for i in range(n)]
+    return [draw_operator(i, i in experienced, seed, nominal) for i in range(n)]
 
 
 def param_names() -> tuple[str, ...]:

@@ -23,6 +23,14 @@ class Polyline:
         y = np.interp(s, self.arclength_mm, self.points_mm[:, 1])
         return np.stack([x, y], axis=-1)
 
+    def curvature_radius_mm(self, s_mm: float, window_mm: float = 2.0) -> float:
+        """Radius (mm) of the circle through the points at arclength s − w, s, s + w (clipped to the
+        polyline; inf on a straight)."""
+        a, b, c = (self.point_at(s) for s in (s_mm - window_mm, s_mm, s_mm + window_mm))
+        ab, bc, ca = np.linalg.norm(b - a), np.linalg.norm(c - b), np.linalg.norm(a - c)
+        cross = abs((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+        return float("inf") if cross < 1e-12 else float(ab * bc * ca / (2.0 * cross))
+
     def tangent_at(self, s_mm: float | np.ndarray) -> np.ndarray:
         """Unit tangent(s) in the direction of travel at arclength ``s_mm``: that of the segment
         containing ``s`` (piecewise constant); (2,) or (N, 2)."""

@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from bicast_sim.operators.population import OperatorParams
+
 from bicast_sim.study.metrics import smoothness_scores
 from bicast_sim.study.protocol import TrialSpec, study_trials
 from bicast_sim.study.stats import friedman, pairwise_wilcoxon
@@ -45,6 +47,8 @@ class StudyConfig:
     experienced: int = 2
     seed: int = 0
     phantom: str | None = None
+    # The population's nominal operator (the calibrated defaults; the calibration script varies it).
+    nominal_operator: OperatorParams = OperatorParams()
 
     def __post_init__(self) -> None:
         for c in self.conditions:
@@ -82,7 +86,7 @@ def run_one(config: StudyConfig, spec: TrialSpec, observers=()) -> dict:
     from bicast_sim.operators.population import draw_population
     from bicast_sim.study.trial import run_trial
 
-    params = draw_population(config.participants, config.experienced, seed=config.seed)[spec.participant]
+    params = draw_population(config.participants, config.experienced, seed=config.seed, nominal=config.nominal_operator)[spec.participant]
     left_over = arm_assignment_for(spec.task, config.phantom)
     env = NavigateEnv(task=spec.task, phantom=config.phantom, left_arm_over=left_over)
     # Trials count per participant in protocol order: learning across the session.

@@ -224,3 +224,45 @@ def test_identical_seeds_reproduce_outputs_exactly():
     np.testing.assert_array_equal(a, outputs(0, op=op)[0])
     assert not np.array_equal(a, outputs(1)[0])
     assert not np.array_equal(a, outputs(0, trial=1)[0])
+
+
+def arc_route(radius_mm: float) -> Route:
+    """A straight lead-in of 10 mm, then a 180° arc of ``radius_mm``."""
+    lead = np.c_[np.linspace(0.0, 10.0, 101), np.zeros(101)]
+    theta = np.linspace(0.0, math.pi, 400)[1:]
+    arc = np.c_[10.0 + radius_mm * np.sin(theta), radius_mm * (1.0 - np.cos(theta))]
+    pts = np.vstack([lead, arc])
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    return Route("T", "T", pts, s, np.full(len(s), WIDTH_MM), ("S", "T"), ())
+
+
+def test_turns_slow_the_operator_by_the_speed_curvature_power_law():
+    params = OperatorParams(**QUIET, curvature_ref_mm=4.0)
+    for radius in (1.5, 2.0, 3.0):  # (the ± 2 mm curvature window stays on the arc)
+        op = SyntheticOperator(params, arc_route(radius), CONFIG, DT)
+        straight = op.preferred_speed_mm_s(3.0)
+        middle_of_arc = 10.0 + 0.5 * math.pi * radius
+        # v ∝ R^(1/3) below the reference radius (Lacquaniti et al. 1983)
+        assert op.preferred_speed_mm_s(middle_of_arc) / straight == pytest.approx((radius / 4.0) ** (1 / 3), rel=0.01)
+    wide = SyntheticOperator(params, arc_route(6.0), CONFIG, DT)
+    assert wide.preferred_speed_mm_s(10.0 + 3.0 * math.pi) == pytest.approx(wide.preferred_speed_mm_s(3.0))
+
+
+def test_a_robot_stuck_off_the_route_makes_the_operator_back_off_and_retry():
+    params = OperatorParams(**QUIET, retry_after_s=2.0, retry_backoff_mm=1.5)
+    op = SyntheticOperator(params, straight_route(), CONFIG, DT)
+    stuck = StandIn([10.0, 0.8, 0.0])  # 0.8 mm off the centerline, beyond hold_error_mm (0.5)
+    stuck.step = lambda u: None  # jammed: the robot does not move whatever the tips do
+    refs = []
+    for _ in range(round(2.5 / DT)):
+        run(op, stuck, 1)
+        refs.append(op.s_ref_mm)
+    refs = np.array(refs)
+    first_retry = int(np.flatnonzero(np.diff(refs) < 0)[0]) + 1
+    assert first_retry * DT == pytest.approx(2.0 + params.visual_delay_s, abs=2 * DT) or first_retry * DT == pytest.approx(2.0, abs=2 * DT)
+    assert refs[first_retry - 1] == pytest.approx(10.0, abs=0.05)  # held where the robot was
+    assert refs[first_retry] == pytest.approx(10.0 - 1.5, abs=0.05)  # backed off behind the robot
+    assert op.retries == 1
+    # the tips are now pulled back towards the backed-off reference
+    free = SyntheticOperator(params, straight_route(), CONFIG, DT)
+    assert free.retries == 0
