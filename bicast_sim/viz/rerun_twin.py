@@ -32,7 +32,8 @@ out of the lid). Entity paths (``ENTITIES`` lists them all):
 | ``signals/magnetic/lateral_mN``, ``signals/magnetic/vertical_mN`` | Scalars | the magnetic force's lateral and vertical parts |
 | ``signals/goal_distance_mm``, ``signals/contact`` | Scalars | distance to the goal, wall contact (0/1) |
 
-The timeline is ``time`` (simulated seconds, a duration); ``default_blueprint()`` lays the views out
+The one timeline is ``time`` (simulated seconds, a duration; rerun's automatic wall-clock
+``log_time`` is switched off with ``RERUN_LOG_TIME=false``); ``default_blueprint()`` lays the views out
 (3D twin, costmap and microscope, four plots). Telemetry: logging files needs none; before starting
 a viewer, ``telemetry_off()`` runs ``rerun analytics disable`` (the viewer's documented opt-out).
 """
@@ -50,8 +51,13 @@ import time
 from pathlib import Path
 
 import numpy as np
-import rerun as rr
-import rerun.blueprint as rrb
+
+# One timeline: rerun adds a wall-clock "log_time" to every row unless told not to (read by the SDK
+# when it first logs, so set before rerun is used; a user's own setting wins).
+os.environ.setdefault("RERUN_LOG_TIME", "false")
+
+import rerun as rr  # noqa: E402
+import rerun.blueprint as rrb  # noqa: E402
 
 from bicast_sim.physics import magnetics, units
 from bicast_sim.physics.manipulator import ARMS, shaft_directions
@@ -127,6 +133,7 @@ ENTITIES = (
     "signals/contact",
 )
 LIVE_MODES = ("spawn", "web")
+VIEWERS: list[subprocess.Popen] = []  # the viewer processes open_recording started (each leads its process group)
 
 
 # ------------------------------------------------------------------------------------ recordings
@@ -242,7 +249,9 @@ def open_recording(
         if live == "web":
             web_port = web_port or _free_port()
             command += ["--serve-web", "--web-viewer-port", str(web_port)]
+        # Its own session: the viewer outlives this process (close it when done watching).
         process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        VIEWERS.append(process)
         _wait_for_port(port, process)
         url = f"rerun+http://127.0.0.1:{port}/proxy"
         sinks.append(rr.GrpcSink(url))

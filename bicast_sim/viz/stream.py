@@ -81,9 +81,24 @@ def state_message(twin, episode: str, seq: int, info: dict | None = None, alpha=
     return message
 
 
+def _json_safe(value):
+    """Non-finite floats become null (they are not JSON); numpy scalars and arrays become Python."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, (np.integer, int)):
+        return int(value)
+    if isinstance(value, (np.floating, float)):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
 def encode(message: dict) -> bytes:
-    """One protocol line (UTF-8 JSON, no NaN: non-finite numbers are not JSON)."""
-    return (json.dumps(message, separators=(",", ":"), allow_nan=False) + "\n").encode()
+    """One protocol line: UTF-8 JSON ending in a newline (non-finite numbers as null)."""
+    return (json.dumps(_json_safe(message), separators=(",", ":"), allow_nan=False) + "\n").encode()
 
 
 @dataclass(eq=False)
