@@ -11,6 +11,7 @@ paper's column width (3.5 in = 8.9 cm, fonts 7-8 pt):
 - ``alpha_<trial>``: α_L and α_R over a trial with the robot's wall clearance below, wall contacts
   shaded (``--trial KEY``, repeatable; default one trial per task: the first participant's in the
   adaptive condition (bicast, oracle, a user policy) whose α varies most, else in any condition);
+- ``overview``: every task side by side, a panel per metric (double-column width, 7.16 in);
 - ``tlx_radar``: the NASA-TLX radar charts per task, when ``--tlx RESPONSES.csv`` is given
   (``bicast_sim.study.tlx``; synthetic operators have no TLX).
 """
@@ -246,6 +247,39 @@ def metrics_figure(study: Study, task: str, out_stem: Path) -> list[Path]:
     return paths
 
 
+def overview_figure(study: Study, out_path: str | Path, metrics=("completion_time_s", "path_length_cm", "collisions", "smoothness")) -> Path:
+    """All tasks side by side, one panel per metric, a box per condition (the README's overview;
+    double-column width, 7.16 in). Writes ``out_path`` (its suffix picks the format)."""
+    import matplotlib.pyplot as plt
+
+    labels = dict(METRICS)
+    out_path = Path(out_path)
+    with paper_style():
+        fig, axes = plt.subplots(1, len(metrics), figsize=(7.16, 2.2), layout="constrained", squeeze=False)
+        n = len(study.conditions)
+        width = 0.8 / n
+        for ax, metric in zip(axes[0], metrics, strict=True):
+            for ci, c in enumerate(study.conditions):
+                data = [study.values(metric, c, t) for t in study.tasks]
+                pos = np.arange(len(study.tasks)) + (ci - (n - 1) / 2) * width
+                bp = ax.boxplot([d if d.size else [np.nan] for d in data], positions=pos, widths=width * 0.9, patch_artist=True, manage_ticks=False, flierprops={"markersize": 2}, medianprops={"color": "black", "linewidth": 0.8})
+                for box in bp["boxes"]:
+                    box.set(facecolor=condition_colour(c, ci), alpha=0.6, linewidth=0.6)
+            ax.set_xticks(np.arange(len(study.tasks)), [f"task {t}" for t in study.tasks])
+            ax.set_title(labels.get(metric, metric), pad=2)
+            ax.grid(axis="y", alpha=0.3, linewidth=0.4)
+        from matplotlib.patches import Patch
+
+        handles = [Patch(facecolor=condition_colour(c, i), alpha=0.6, label=c) for i, c in enumerate(study.conditions)]
+        fig.legend(handles=handles, loc="outside lower center", ncol=n, frameon=False)
+        out_path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = out_path.with_name(f".{out_path.stem}.partial{out_path.suffix}")
+        fig.savefig(tmp, dpi=DPI)
+        os.replace(tmp, out_path)
+        plt.close(fig)
+    return out_path
+
+
 def default_alpha_trials(study: Study) -> list[dict]:
     """Per task: the first participant's trial in the condition whose α varies most, an adaptive
     policy's (not manual, fixed or discrete) first when there is one."""
@@ -303,27 +337,38 @@ def alpha_figure(study: Study, row: dict, out_stem: Path) -> list[Path]:
 
 
 # ------------------------------------------------------------------------------------ command
-def make_figures(study_dir, out=None, trials: list[str] | None = None, tlx=None, tlx_weights=None, tlx_scale: float = 100.0) -> list[Path]:
-    """All figures of a study folder (see the module docstring); returns the files written."""
+KINDS = ("overview", "metrics", "trajectories", "alpha", "tlx")
+
+
+def make_figures(study_dir, out=None, trials: list[str] | None = None, tlx=None, tlx_weights=None, tlx_scale: float = 100.0, only=KINDS) -> list[Path]:
+    """The figures of a study folder (see the module docstring; ``only`` picks some of ``KINDS``);
+    returns the files written."""
+    unknown = set(only) - set(KINDS)
+    if unknown:
+        raise ValueError(f"unknown figure kind(s) {sorted(unknown)}; choose from {', '.join(KINDS)}")
     study = Study(study_dir)
+    rows_by_key = {study.key(r): r for r in study.rows}
+    unknown = [k for k in trials or () if k not in rows_by_key]
+    if unknown:  # before drawing anything
+        raise ValueError(f"unknown trial key(s) {unknown}; the study's keys look like {next(iter(rows_by_key))}")
     out = Path(out) if out else study.folder / "figures"
     written: list[Path] = []
     has_npz = any(study.trajectory(r) is not None for r in study.rows[:5])
+    if "overview" in only:
+        written.append(overview_figure(study, out / "overview.png"))
+        written.append(overview_figure(study, out / "overview.pdf"))
     for task in study.tasks:
-        written += metrics_figure(study, task, out / f"metrics_task{task}")
-        if has_npz:
+        if "metrics" in only:
+            written += metrics_figure(study, task, out / f"metrics_task{task}")
+        if has_npz and "trajectories" in only:
             written += trajectory_figure(study, task, out / f"trajectories_task{task}")
-    rows_by_key = {study.key(r): r for r in study.rows}
     if trials:
-        unknown = [k for k in trials if k not in rows_by_key]
-        if unknown:
-            raise ValueError(f"unknown trial key(s) {unknown}; the study's keys look like {next(iter(rows_by_key))}")
         chosen = [rows_by_key[k] for k in trials]
     else:
-        chosen = default_alpha_trials(study) if has_npz else []
+        chosen = default_alpha_trials(study) if has_npz and "alpha" in only else []
     for row in chosen:
         written += alpha_figure(study, row, out / f"alpha_{study.key(row)}")
-    if tlx is not None:
+    if tlx is not None and "tlx" in only:
         from bicast_sim.study import tlx as tlx_module
 
         data = tlx_module.read_responses(tlx, scale=tlx_scale)
@@ -334,7 +379,8 @@ def make_figures(study_dir, out=None, trials: list[str] | None = None, tlx=None,
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
-    written = make_figures(args.study, args.out, args.trial, args.tlx, args.tlx_weights, args.tlx_scale)
+    only = KINDS if args.only is None else tuple(k.strip() for k in args.only.split(",") if k.strip())
+    written = make_figures(args.study, args.out, args.trial, args.tlx, args.tlx_weights, args.tlx_scale, only=only)
     folder = written[0].parent if written else args.out
     print(f"wrote {len(written)} files to {folder}: " + ", ".join(sorted({p.stem for p in written})))
     return 0
@@ -348,4 +394,5 @@ def add_parser(sub) -> None:
     p.add_argument("--tlx", help="NASA-TLX responses CSV (bicast tlx format): adds the radar charts")
     p.add_argument("--tlx-weights", help="the TLX pairwise-comparison weights CSV")
     p.add_argument("--tlx-scale", type=float, default=100.0, help="TLX subscale maximum (default 100)")
+    p.add_argument("--only", help=f"comma-separated kinds to draw ({', '.join(KINDS)}; default all)")
     p.set_defaults(func=cmd_figures)
