@@ -77,6 +77,8 @@ FIELD_GRID = 5  # field samples per side of the square grid around the robot
 FIELD_SPACING_MM = 1.0
 COSTMAP_MAX_WIDTH_PX = 400  # the costmap image is downsampled to at most this width
 FRAME_JPEG_QUALITY = 85
+# Per-step rows are sent as columns every this many control steps (1/3 s at 30 Hz: the live lag).
+FLUSH_EVERY = 10
 
 COLOURS = {
     "left": (230, 80, 60),
@@ -264,17 +266,7 @@ def open_recording(
 
 
 # ------------------------------------------------------------------------------------ the logger
-def _yaw_quaternion(yaw: float) -> rr.Quaternion:
-    return rr.Quaternion(xyzw=[0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw)])
-
-
 _Z_TO_X = rr.RotationAxisAngle(axis=[0.0, 1.0, 0.0], degrees=90.0)  # turns a +z primitive onto +x
-
-
-def _scalar(rec: rr.RecordingStream, path: str, value) -> None:
-    value = float(value)
-    if math.isfinite(value):
-        rec.log(path, rr.Scalars([value]))
 
 
 def _costmap_image(costmap) -> tuple[np.ndarray, int]:
@@ -296,12 +288,15 @@ def _costmap_image(costmap) -> tuple[np.ndarray, int]:
 class TwinLogger:
     """Logs the twin's state to a rerun recording stream (entity paths in the module docstring).
 
-    ``log_scene`` once per phantom (static geometry), ``log_step`` each control step.
+    ``log_scene`` once per phantom (static geometry), ``log_step`` each control step, ``flush()``
+    at the end (and before disconnecting the recording).
     """
 
-    def __init__(self, recording: rr.RecordingStream, field_grid: int = FIELD_GRID, field_spacing_mm: float = FIELD_SPACING_MM):
+    def __init__(self, recording: rr.RecordingStream, field_grid: int = FIELD_GRID, field_spacing_mm: float = FIELD_SPACING_MM, flush_every: int = FLUSH_EVERY):
         if field_grid < 0:
             raise ValueError(f"field_grid must be ≥ 0, got {field_grid}")
+        if flush_every < 1:
+            raise ValueError(f"flush_every must be ≥ 1, got {flush_every}")
         self.rec = recording
         self.field_grid, self.field_spacing_mm = int(field_grid), float(field_spacing_mm)
         self._scene_of = None
@@ -310,6 +305,9 @@ class TwinLogger:
         self._costmap = None
         self._costmap_stride = 1
         self.time_offset_s = 0.0  # added to the twin's time (episodes follow one another)
+        self.flush_every = int(flush_every)
+        self._rows: dict[str, tuple] = {}
+        self._steps = 0
 
     # ------------------------------------------------------------------------------ static
     def log_scene(self, twin, costmap=None) -> None:
@@ -410,61 +408,96 @@ class TwinLogger:
     ) -> None:
         """One control step. Only ``twin`` is needed; each optional value is logged when given:
         ``alpha`` (2,), ``haptic_N`` (2, 2) forces per hand, ``fsr_N`` (2,), ``intent`` (2,),
-        ``safety`` [IoU, d_min mm], ``frame`` an RGB microscope image, ``chunks`` (2, C)."""
-        rec = self.rec
-        self.set_time(twin.time_s if time_s is None else time_s)
+        ``safety`` [IoU, d_min mm], ``frame`` an RGB microscope image, ``chunks`` (2, C).
+
+        The per-step values are buffered and sent as columns every ``flush_every`` steps (one
+        ``log`` call per entity and step cost ~0.15 ms each, ~25 per step); ``flush()`` sends the rest."""
+        t = self.time_offset_s + float(twin.time_s if time_s is None else time_s)
+        self.set_time(t - self.time_offset_s)
         self.log_plan(path, plan)
+        add = self._add
         x, y, yaw = twin.robot_pose()
         z = twin.robot_height_mm()
-        rec.log("world/robot", rr.Transform3D(translation=[x, y, z], quaternion=_yaw_quaternion(yaw)))
+        centre = np.array([x, y, z])
+        add("world/robot", rr.Transform3D, t, translation=centre, quaternion=[0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw)])
         tips = twin.tips_mm()
         for arm, tip in zip(ARMS, tips, strict=True):
-            rec.log(f"world/tips/{arm}", rr.Transform3D(translation=tip))
+            add(f"world/tips/{arm}", rr.Transform3D, t, translation=tip)
         if self._costmap is not None:
             px = self._costmap.calibration.to_px(np.array([[x, y]])) / self._costmap_stride
-            rec.log("costmap/robot", rr.Points2D(px, radii=[3.0], colors=[(255, 60, 60)]))
+            add("costmap/robot", rr.Points2D, t, style={"radii": [3.0], "colors": [(255, 60, 60)]}, positions=px)
 
         wrench = twin.magnetic_wrench()
-        centre = np.array([x, y, z])
-        force_mN = wrench.force_uN * 1e-3
-        rec.log("world/magnetic/force", rr.Arrows3D(vectors=[FORCE_MM_PER_MN * force_mN], origins=[centre], colors=[COLOURS["force"]], radii=[0.04]))
-        rec.log("world/magnetic/torque", rr.Arrows3D(vectors=[TORQUE_MM_PER_MN_MM * wrench.torque_uNmm * 1e-3], origins=[centre], colors=[COLOURS["torque"]], radii=[0.04]))
-        _scalar(rec, "signals/magnetic/lateral_mN", wrench.lateral_force_uN * 1e-3)
-        _scalar(rec, "signals/magnetic/vertical_mN", wrench.vertical_force_uN * 1e-3)
+        arrow = {"radii": [0.04]}
+        add("world/magnetic/force", rr.Arrows3D, t, style={**arrow, "colors": [COLOURS["force"]]}, vectors=FORCE_MM_PER_MN * 1e-3 * wrench.force_uN, origins=centre)
+        add("world/magnetic/torque", rr.Arrows3D, t, style={**arrow, "colors": [COLOURS["torque"]]}, vectors=TORQUE_MM_PER_MN_MM * 1e-3 * wrench.torque_uNmm, origins=centre)
+        add("signals/magnetic/lateral_mN", rr.Scalars, t, scalars=wrench.lateral_force_uN * 1e-3)
+        add("signals/magnetic/vertical_mN", rr.Scalars, t, scalars=wrench.vertical_force_uN * 1e-3)
         if self.field_grid:
             points, field_mT = self.field_samples(twin, centre)
-            rec.log("world/magnetic/field", rr.Arrows3D(vectors=FIELD_MM_PER_MT * field_mT, origins=points, colors=[COLOURS["field"]], radii=[0.015]))
+            add("world/magnetic/field", rr.Arrows3D, t, style={"radii": [0.015], "colors": [COLOURS["field"]]}, vectors=FIELD_MM_PER_MT * field_mT, origins=points)
 
         if alpha is not None:
-            a = np.asarray(alpha, dtype=float).reshape(2)
-            for arm, v in zip(ARMS, a, strict=True):
-                _scalar(rec, f"signals/alpha/{arm}", v)
+            for arm, v in zip(ARMS, np.asarray(alpha, dtype=float).reshape(2), strict=True):
+                add(f"signals/alpha/{arm}", rr.Scalars, t, scalars=v)
         if haptic_N is not None:
             h = np.asarray(haptic_N, dtype=float).reshape(2, -1)
             vectors = np.zeros((2, 3))
             vectors[:, : min(3, h.shape[1])] = h[:, :3]
             for k, arm in enumerate(ARMS):
-                rec.log(f"world/haptics/{arm}", rr.Arrows3D(vectors=[HAPTIC_MM_PER_N * vectors[k]], origins=[tips[k]], colors=[COLOURS[arm]], radii=[0.05]))
-                _scalar(rec, f"signals/haptic_N/{arm}", np.linalg.norm(h[k]))
+                add(f"world/haptics/{arm}", rr.Arrows3D, t, style={"radii": [0.05], "colors": [COLOURS[arm]]}, vectors=HAPTIC_MM_PER_N * vectors[k], origins=tips[k])
+                add(f"signals/haptic_N/{arm}", rr.Scalars, t, scalars=np.linalg.norm(h[k]))
         for name, values in (("fsr_N", fsr_N), ("intent", intent)):
             if values is not None:
                 for arm, v in zip(ARMS, np.asarray(values, dtype=float).reshape(2), strict=True):
-                    _scalar(rec, f"signals/{name}/{arm}", v)
+                    add(f"signals/{name}/{arm}", rr.Scalars, t, scalars=v)
         if safety is not None:
             iou, d_min = np.asarray(safety, dtype=float).reshape(2)
-            _scalar(rec, "signals/safety/iou", iou)
-            _scalar(rec, "signals/safety/d_min_mm", d_min)
+            add("signals/safety/iou", rr.Scalars, t, scalars=iou)
+            add("signals/safety/d_min_mm", rr.Scalars, t, scalars=d_min)
         if goal_distance_mm is not None:
-            _scalar(rec, "signals/goal_distance_mm", goal_distance_mm)
+            add("signals/goal_distance_mm", rr.Scalars, t, scalars=goal_distance_mm)
         if contact is not None:
-            _scalar(rec, "signals/contact", float(bool(contact)))
-        if chunks is not None:
+            add("signals/contact", rr.Scalars, t, scalars=float(bool(contact)))
+        if chunks is not None:  # rare (a network policy): logged at once
             c = np.asarray(chunks, dtype=float)
             if c.ndim == 2 and c.shape[0] == 2:
                 for arm, row in zip(ARMS, c, strict=True):
-                    rec.log(f"signals/alpha_chunk/{arm}", rr.BarChart(row, color=COLOURS[arm]))
+                    self.rec.log(f"signals/alpha_chunk/{arm}", rr.BarChart(row, color=COLOURS[arm]))
         if frame is not None:
-            rec.log("microscope/rgb", rr.Image(np.ascontiguousarray(frame)).compress(jpeg_quality=FRAME_JPEG_QUALITY))
+            self.rec.log("microscope/rgb", rr.Image(np.ascontiguousarray(frame)).compress(jpeg_quality=FRAME_JPEG_QUALITY))
+        self._steps += 1
+        if self._steps % self.flush_every == 0:
+            self.flush()
+
+    def _add(self, path: str, archetype, time_s: float, style: dict | None = None, **fields) -> None:
+        """Buffer one row of ``archetype`` for ``path`` (non-finite scalars are skipped: no point)."""
+        if archetype is rr.Scalars:
+            if not math.isfinite(float(fields["scalars"])):
+                return
+        buffer = self._rows.get(path)
+        if buffer is None:
+            if style:  # constant styling once, static
+                self.rec.log(path, archetype.from_fields(**style), static=True)
+            buffer = self._rows[path] = (archetype, [], {name: [] for name in fields})
+        _, times, values = buffer
+        times.append(time_s)
+        for name, value in fields.items():
+            values[name].append(np.atleast_1d(np.asarray(value, dtype=float)) if archetype is rr.Scalars else np.atleast_2d(np.asarray(value, dtype=float)))
+
+    def flush(self) -> None:
+        """Send the buffered per-step rows as columns (one ``send_columns`` per entity)."""
+        for path, (archetype, times, values) in self._rows.items():
+            if not times:
+                continue
+            columns = archetype.columns(**{name: np.concatenate(v) for name, v in values.items()})
+            counts = [len(v) for v in next(iter(values.values()))]
+            if any(c != 1 for c in counts):
+                columns = columns.partition(counts)
+            self.rec.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(times))], columns=columns)
+            times.clear()
+            for v in values.values():
+                v.clear()
 
     def field_samples(self, twin, centre_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Grid points (P, 3) mm around the robot at its height and the tips' flux density there (P, 3) mT."""

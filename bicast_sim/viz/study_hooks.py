@@ -56,13 +56,14 @@ class TrialObservers:
 
     @contextmanager
     def __call__(self, spec):
-        observers, rec, tmp, final = [], None, None, None
+        observers, rec, tmp, final, logger = [], None, None, None, None
         if self.rerun_dir is not None:
             final = Path(self.rerun_dir) / f"{spec.key}.rrd"
             tmp = final.with_name(f".{final.stem}.partial.rrd")
             name = f"{spec.condition} · task {spec.task} · participant {spec.participant}"
             rec = open_recording(tmp, name=name, recording_id=spec.key)
-            observers.append(TrialRecorder(TwinLogger(rec, field_grid=self.field_grid)))
+            logger = TwinLogger(rec, field_grid=self.field_grid)
+            observers.append(TrialRecorder(logger))
         if self.stream_queue is not None:
             meta = {"condition": spec.condition, "task": spec.task, "participant": int(spec.participant)}
             observers.append(TrialStreamer(_QueueSender(self.stream_queue), spec.key, meta))
@@ -74,6 +75,7 @@ class TrialObservers:
                 tmp.unlink(missing_ok=True)
             raise
         if rec is not None:
+            logger.flush()
             rec.flush()
             rec.disconnect()
             os.replace(tmp, final)

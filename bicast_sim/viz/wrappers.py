@@ -62,6 +62,8 @@ class TrialRecorder:
             self.logger.log_scene(twin, costmap=loop.pilot.costmap)
             self._scene_done = True
         self.logger.log_step(twin, time_s=step.info["time_s"], **_step_values(loop, step, iou, policy))
+        if step.terminated or step.truncated:
+            self.logger.flush()
 
 
 class TrialStreamer:
@@ -136,6 +138,7 @@ class RerunRecorder(gym.Wrapper):
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
         base = self.env.unwrapped
+        self.logger.flush()  # the previous episode's rows, before the time offset moves
         self.logger.time_offset_s = self._episode_end_s
         loop = getattr(base, "loop", None)
         if loop is not None:
@@ -170,6 +173,8 @@ class RerunRecorder(gym.Wrapper):
             )
         self.logger.log_step(self._twin, time_s=info["time_s"], **values)
         self._episode_end_s = self.logger.time_offset_s + float(info["time_s"]) + 1.0  # a 1 s gap between episodes
+        if terminated or truncated:
+            self.logger.flush()
         return obs, reward, terminated, truncated, info
 
     def close(self):
@@ -177,6 +182,7 @@ class RerunRecorder(gym.Wrapper):
             if self._camera is not None:
                 self._camera.close()
                 self._camera = None
+            self.logger.flush()
             self.recording.flush()
             self.recording.disconnect()
         finally:

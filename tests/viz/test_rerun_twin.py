@@ -51,7 +51,9 @@ def column(path, entity: str, component: str) -> list:
         if c.entity_path != entity:
             continue
         batch = c.to_record_batch()
-        name = next(n for n in batch.schema.names if n.endswith(component))
+        name = next((n for n in batch.schema.names if n.endswith(":" + component)), None)
+        if name is None:  # e.g. the static styling of the entity
+            continue
         times = batch.column("time").cast("int64").to_pylist() if "time" in batch.schema.names else [0] * batch.num_rows
         rows += zip(times, batch.column(name).to_pylist(), strict=True)
     return [v for _, v in sorted(rows, key=lambda r: r[0])]
@@ -82,7 +84,7 @@ def _trial(observers=(), seed=3, policy=None):
 def test_trial_recording_verifies_holds_every_entity_and_leaves_the_trial_unchanged(tmp_path):
     path = tmp_path / "trial.rrd"
     rec = open_recording(path, name="test trial")
-    result = _trial([TrialRecorder(TwinLogger(rec, field_grid=3))], policy=ChunkPolicy())
+    result = _trial([TrialRecorder(TwinLogger(rec, field_grid=3, flush_every=7))], policy=ChunkPolicy())
     rec.flush()
     rec.disconnect()
     verify(path)
