@@ -1,0 +1,19 @@
+"""Perception from the rendered microscope: colour segmentation, robot registration and tracking
+robust to occlusion by the tips, and the occlusion IoU; ``online.TrackerPerception`` feeds the
+safety stream of a trial from it."""
+
+from bicast_sim.perception.metrics import heading_error_deg, mask_iou, position_error_mm
+from bicast_sim.perception.segmentation import Segmentation, segment
+from bicast_sim.perception.tracker import RobotTracker, TrackResult, footprint, wall_clearance_mm
+
+__all__ = [
+    "RobotTracker",
+    "Segmentation",
+    "TrackResult",
+    "footprint",
+    "heading_error_deg",
+    "mask_iou",
+    "position_error_mm",
+    "segment",
+    "wall_clearance_mm",
+]
