@@ -112,8 +112,8 @@ class AuthorityBuildSettings:
             raise ValueError(f"image_size must be an integer in [16, 1024], got {self.image_size!r}")
         if self.full_size is not None and (len(self.full_size) != 2 or min(self.full_size) < 16):
             raise ValueError(f"full_size must be (width, height) ≥ 16 px, got {self.full_size!r}")
-        if not self.time_limit_s > 1.0:
-            raise ValueError(f"time_limit_s must be > 1 s, got {self.time_limit_s!r}")
+        if not self.time_limit_s >= 0.5:
+            raise ValueError(f"time_limit_s must be ≥ 0.5 s, got {self.time_limit_s!r}")
 
     def budgets(self) -> dict[str, int]:
         b = {t: round(self.frames * share) for t, share in STREAM_SHARE.items()}

@@ -32,6 +32,19 @@ def cmd_authority(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_tracking(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from bicast_sim.datasets.tracking import TrackingBuildSettings, build_tracking_dataset
+
+    w, h = args.size
+    settings = TrackingBuildSettings(images=args.images, seed=args.seed, width=w, height=h, every=args.every, time_limit_s=args.time_limit)
+    with tqdm(total=args.images, unit="image", desc=f"tracking dataset {args.out}") as bar:
+        report = build_tracking_dataset(args.out, settings, workers=args.workers, progress=bar.update)
+    print(report.summary())
+    return 0
+
+
 def add_dataset_commands(sub) -> None:
     """Register ``dataset`` and its subcommands on the ``bicast`` parser's subparsers."""
     dataset = sub.add_parser("dataset", help="build the authority (LeRobot v3) or tracking (YOLO) dataset")
@@ -45,3 +58,12 @@ def add_dataset_commands(sub) -> None:
     auth.add_argument("--time-limit", type=float, default=30.0, help="simulated seconds per episode at most")
     auth.add_argument("--workers", type=int, default=1, help="processes (the dataset is identical for any count)")
     auth.set_defaults(func=cmd_authority)
+    trk = kinds.add_parser("tracking", help="microscope images with exact robot and tip instance polygons (YOLO segmentation)")
+    trk.add_argument("--out", default="data/tracking", help="output folder (an interrupted build resumes there)")
+    trk.add_argument("--images", type=int, default=1500, help="images to write at least (whole episodes), a third per task")
+    trk.add_argument("--seed", type=int, default=0)
+    trk.add_argument("--size", type=_size, default=(800, 600), help="image size WIDTHxHEIGHT (default 800x600)")
+    trk.add_argument("--every", type=int, default=2, help="keep every n-th control step (default every other)")
+    trk.add_argument("--time-limit", type=float, default=30.0, help="simulated seconds per episode at most")
+    trk.add_argument("--workers", type=int, default=1, help="processes (the dataset is identical for any count)")
+    trk.set_defaults(func=cmd_tracking)

@@ -112,7 +112,7 @@ def seed_for(*parts: int) -> int:
 class BuildManifest:
     """``.build/manifest.json`` of a build in progress: its settings and the finished shards.
 
-    A shard is a file in ``.build/shards/`` renamed into place when complete; the manifest lists each
+    A shard is a file or folder in ``.build/shards/`` renamed into place when complete; the manifest lists each
     with its size and whatever the builder records (``info``). Shards found on disk but missing from the
     manifest (a stop between rename and manifest update) are adopted by the builder via ``add``.
     """
@@ -146,7 +146,7 @@ class BuildManifest:
                 )
             manifest.shards = previous.get("shards", {})
             # A shard listed but gone (deleted by hand) is simply redone.
-            manifest.shards = {k: v for k, v in manifest.shards.items() if (manifest.shard_dir / v["file"]).is_file()}
+            manifest.shards = {k: v for k, v in manifest.shards.items() if (manifest.shard_dir / v["file"]).exists()}
         manifest.shard_dir.mkdir(parents=True, exist_ok=True)
         manifest.save()
         return manifest
