@@ -24,7 +24,7 @@ out of the lid). Entity paths (``ENTITIES`` lists them all):
 | ``costmap/image``, ``costmap/robot``, ``costmap/path`` | Image (static), Points2D, LineStrips2D | the planner's costmap (px of its mask, downsampled), robot and path on it |
 | ``microscope/rgb`` | EncodedImage (JPEG) | microscope frames, only when something rendered them |
 | ``signals/alpha/{left,right}`` | Scalars | α_L, α_R (after the [0, 0.9] bound) |
-| ``signals/alpha_chunk/{left,right}`` | BarChart | a policy's chunk predictions (attribute ``last_chunks``, (2, C)), when it exposes them |
+| ``signals/alpha_chunk/{left,right}`` | BarChart | a policy's chunk predictions (attribute ``last_chunks`` or ``last_chunk``, (2, C)), when it exposes them |
 | ``signals/haptic_N/{left,right}`` | Scalars | |F_haptic| per hand (N) |
 | ``signals/fsr_N/{left,right}`` | Scalars | FSR force F per hand (N, after the sensor model) |
 | ``signals/intent/{left,right}`` | Scalars | the smoothed grip intent Ī ∈ [0, 1] |

@@ -32,6 +32,16 @@ def _task_of(base):
     return base.task if hasattr(base, "task") else base.inner.task
 
 
+def chunks_of(policy):
+    """A policy's latest chunk predictions (2, C), if it exposes them (``last_chunks``, or
+    ``last_chunk`` as ``bicast_sim.authority.bicast.BicastPolicy`` does), else None."""
+    for name in ("last_chunks", "last_chunk"):
+        value = getattr(policy, name, None)
+        if value is not None:
+            return value
+    return None
+
+
 def _step_values(loop, step, iou, policy) -> dict:
     """What a shared-control step shows: α, haptics, FSR, intent, safety, plan, chunks."""
     return {
@@ -44,7 +54,7 @@ def _step_values(loop, step, iou, policy) -> dict:
         "contact": step.info["contact"],
         "path": loop.pilot.path,
         "plan": loop.pilot.plan,
-        "chunks": getattr(policy, "last_chunks", None),
+        "chunks": chunks_of(policy),
     }
 
 
@@ -91,11 +101,12 @@ class RerunRecorder(gym.Wrapper):
 
     ``path``: an .rrd file (headless); ``live``: "spawn" (native viewer) or "web" (web viewer on
     127.0.0.1), either or both. Each step logs the twin; for SharedControl-v0 also α, haptics, FSR,
-    intent, safety and the pilot's (re)plans. For Navigate-v0 the task's plan from the start pose is
+    safety and the pilot's (re)plans. For Navigate-v0 the task's plan from the start pose is
     drawn (``plan=True``) for reference. Microscope frames are logged when the observation carries
     them (``pixels`` / ``frames``) or, with ``frames=(width, height)``, rendered by a camera of that
     size each step (JPEG-compressed). With ``policy`` (the authority policy choosing the actions)
-    its chunk predictions ``last_chunks`` (2, C) are logged when it has them. Episodes follow one another on the ``time`` timeline. Close
+    its chunk predictions (``last_chunks`` or ``last_chunk``, (2, C)) are logged when it has them.
+    Episodes follow one another on the ``time`` timeline. Close
     the wrapper (``env.close()``) to finish the file.
     """
 
@@ -112,7 +123,7 @@ class RerunRecorder(gym.Wrapper):
         policy=None,
     ):
         super().__init__(env)
-        self.policy = policy  # an authority policy driving the env; its ``last_chunks`` are logged
+        self.policy = policy  # an authority policy driving the env; its chunk predictions are logged
         base = env.unwrapped
         self._twin = _twin_of(base)
         self.recording = open_recording(path, live, name=name or f"{type(base).__name__} task {_task_of(base).target}")
@@ -169,7 +180,7 @@ class RerunRecorder(gym.Wrapper):
                 safety=obs["safety"],
                 path=loop.pilot.path,
                 plan=loop.pilot.plan,
-                chunks=getattr(self.policy, "last_chunks", None),
+                chunks=chunks_of(self.policy),
             )
         self.logger.log_step(self._twin, time_s=info["time_s"], **values)
         self._episode_end_s = self.logger.time_offset_s + float(info["time_s"]) + 1.0  # a 1 s gap between episodes
