@@ -17,8 +17,9 @@ occlusion by the manipulator tips.
   in a window around it. With less than ``min_visible`` of the template visible the prediction is kept
   (``occluded``); a score below ``lost_score`` for ``lost_frames`` frames triggers re-registration.
 - **Occlusion metric**: the IoU between the frame's robot mask (the components touching the tracked
-  footprint) and the tracked footprint, the paper's occlusion uncertainty (1 when the robot is fully
-  seen; it falls as the tips cover it).
+  footprint) and the tracked footprint, the paper's occlusion uncertainty (≈ 1 when the robot is fully
+  seen; it falls as the tips cover it), leaving out a one-pixel band along the footprint's outline
+  where image pixels blend robot and oil.
 """
 
 from __future__ import annotations
@@ -226,7 +227,11 @@ class RobotTracker:
         n, labels = cv2.connectedComponents(seg.robot.astype(np.uint8), connectivity=8)
         touching = np.unique(labels[fp & seg.robot])
         mask = np.isin(labels, touching[touching > 0])
-        return TrackResult(pose.copy(), score, visible, mask_iou(mask, fp), status, mask)
+        # Pixels within one pixel of the footprint's outline blend robot and oil in the image and fall
+        # either way in the segmentation: the IoU leaves that band out (a boundary-tolerant IoU).
+        k = np.ones((3, 3), np.uint8)
+        band = (cv2.dilate(fp.astype(np.uint8), k) > 0) & ~(cv2.erode(fp.astype(np.uint8), k) > 0)
+        return TrackResult(pose.copy(), score, visible, mask_iou(mask & ~band, fp & ~band), status, mask)
 
     def footprint_mask(self, shape, pose) -> np.ndarray:
         """(H, W) bool raster of the footprint at ``pose`` (pixel centres inside it)."""
