@@ -87,15 +87,15 @@ def test_a_client_that_stops_reading_does_not_stall_the_producer_and_loses_the_o
     with TwinStream(queue_size=64) as stream:
         stalled = connect(stream, rcvbuf=4096)  # connects, then never reads
         wait_for(lambda: stream.clients == 1)
-        worst = 0.0
-        start = time.perf_counter()
+        durations = []
         for seq in range(20000):  # ~40 MB: far more than the socket buffers hold (a few MB on loopback)
             t0 = time.perf_counter()
             stream.publish({**line, "seq": seq})
-            worst = max(worst, time.perf_counter() - t0)
-        total = time.perf_counter() - start
-        assert worst < 0.05, f"one publish took {worst * 1e3:.1f} ms"
-        assert total < 10.0
+            durations.append(time.perf_counter() - t0)
+        # Bounded: no network wait in publish. (Single calls can take tens of ms when the OS
+        # deschedules this process on a loaded machine, hence the loose bound on the worst one.)
+        assert np.median(durations) < 1e-3 and max(durations) < 0.5, (np.median(durations), max(durations))
+        assert sum(durations) < 10.0
         stats = stream.client_stats()[0]
         assert stats["queued"] <= 64 and stats["dropped"] > 15000
         # Reading now: a 'dropped' notice, then the newest lines, ending with the last one published.
