@@ -213,10 +213,36 @@ def _wait_for_port(port: int, process: subprocess.Popen, timeout_s: float = 20.0
     raise RuntimeError(f"the rerun viewer did not listen on 127.0.0.1:{port} within {timeout_s:.0f} s")
 
 
+def start_viewer(live: str, port: int | None = None, web_port: int | None = None) -> str:
+    """Start a rerun viewer process bound to 127.0.0.1 and return its gRPC URL to connect to.
+
+    ``live="spawn"``: the native viewer (needs a display); ``"web"``: the web viewer served over
+    HTTP (its address is printed). Ports default to free ones. Telemetry is turned off first.
+    """
+    if live not in LIVE_MODES:
+        raise ValueError(f"live must be one of {LIVE_MODES}, got {live!r}")
+    telemetry_off()
+    port = port or _free_port()
+    command = [rerun_executable(), "--bind", "127.0.0.1", "--port", str(port)]
+    if live == "web":
+        web_port = web_port or _free_port()
+        command += ["--serve-web", "--web-viewer-port", str(web_port)]
+    # Its own session: the viewer outlives this process (close it when done watching).
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    VIEWERS.append(process)
+    _wait_for_port(port, process)
+    url = f"rerun+http://127.0.0.1:{port}/proxy"
+    if live == "web":
+        print(f"rerun web viewer: http://127.0.0.1:{web_port}/?url=rerun%2Bhttp://127.0.0.1:{port}/proxy", flush=True)
+    log.info("rerun viewer (%s) pid %d on %s", live, process.pid, url)
+    return url
+
+
 def open_recording(
     path: str | Path | None = None,
     live: str | None = None,
     *,
+    connect: str | None = None,
     name: str = "twin",
     recording_id: str | None = None,
     port: int | None = None,
@@ -226,13 +252,14 @@ def open_recording(
     """A recording stream written to ``path`` (.rrd, headless) and/or shown live.
 
     ``live="spawn"`` starts the native viewer; ``live="web"`` serves the web viewer over HTTP. Either
-    viewer is started by this function as a ``rerun`` process bound to 127.0.0.1 (never all
+    viewer is started (``start_viewer``) as a ``rerun`` process bound to 127.0.0.1 (never all
     interfaces; the SDK's own ``serve_grpc``/``serve_web_viewer`` bind 0.0.0.0), and the recording
     connects to it over gRPC; the web viewer's address is logged and printed. ``port`` / ``web_port``
-    default to free ports.
+    default to free ports. ``connect``: the gRPC URL of a viewer already started (by ``start_viewer``,
+    e.g. one viewer for all the trials of a study).
     """
-    if path is None and live is None:
-        raise ValueError("give a recording file (path=...rrd), a live viewer (live='spawn' or 'web'), or both")
+    if path is None and live is None and connect is None:
+        raise ValueError("give a recording file (path=...rrd), a live viewer (live='spawn' or 'web', or connect=URL), or both")
     if live is not None and live not in LIVE_MODES:
         raise ValueError(f"live must be one of {LIVE_MODES}, got {live!r}")
     if path is not None and Path(path).suffix != ".rrd":
@@ -245,21 +272,9 @@ def open_recording(
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         sinks.append(rr.FileSink(str(path)))
     if live is not None:
-        telemetry_off()
-        port = port or _free_port()
-        command = [rerun_executable(), "--bind", "127.0.0.1", "--port", str(port)]
-        if live == "web":
-            web_port = web_port or _free_port()
-            command += ["--serve-web", "--web-viewer-port", str(web_port)]
-        # Its own session: the viewer outlives this process (close it when done watching).
-        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-        VIEWERS.append(process)
-        _wait_for_port(port, process)
-        url = f"rerun+http://127.0.0.1:{port}/proxy"
-        sinks.append(rr.GrpcSink(url))
-        if live == "web":
-            print(f"rerun web viewer: http://127.0.0.1:{web_port}/?url=rerun%2Bhttp://127.0.0.1:{port}/proxy", flush=True)
-        log.info("rerun viewer (%s) pid %d on %s", live, process.pid, url)
+        connect = start_viewer(live, port, web_port)
+    if connect is not None:
+        sinks.append(rr.GrpcSink(connect))
     rec.set_sinks(*sinks, default_blueprint=blueprint)
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     return rec

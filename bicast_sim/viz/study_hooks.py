@@ -19,7 +19,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from bicast_sim.viz.rerun_twin import TwinLogger, open_recording, rerun_executable
+from bicast_sim.viz.rerun_twin import TwinLogger, open_recording, rerun_executable, start_viewer
 from bicast_sim.viz.stream import DEFAULT_HOST, TwinStream, encode
 from bicast_sim.viz.wrappers import TrialRecorder, TrialStreamer
 
@@ -53,15 +53,17 @@ class TrialObservers:
     rerun_dir: str | None = None
     stream_queue: object | None = None  # a multiprocessing Manager queue proxy
     field_grid: int = 5
+    live_url: str | None = None  # gRPC URL of a live viewer every trial also streams to
 
     @contextmanager
     def __call__(self, spec):
         observers, rec, tmp, final, logger = [], None, None, None, None
-        if self.rerun_dir is not None:
-            final = Path(self.rerun_dir) / f"{spec.key}.rrd"
-            tmp = final.with_name(f".{final.stem}.partial.rrd")
+        if self.rerun_dir is not None or self.live_url is not None:
+            if self.rerun_dir is not None:
+                final = Path(self.rerun_dir) / f"{spec.key}.rrd"
+                tmp = final.with_name(f".{final.stem}.partial.rrd")
             name = f"{spec.condition} · task {spec.task} · participant {spec.participant}"
-            rec = open_recording(tmp, name=name, recording_id=spec.key)
+            rec = open_recording(tmp, connect=self.live_url, name=name, recording_id=spec.key)
             logger = TwinLogger(rec, field_grid=self.field_grid)
             observers.append(TrialRecorder(logger))
         if self.stream_queue is not None:
@@ -72,13 +74,15 @@ class TrialObservers:
         except BaseException:
             if rec is not None:
                 rec.disconnect()
-                tmp.unlink(missing_ok=True)
+                if tmp is not None:
+                    tmp.unlink(missing_ok=True)
             raise
         if rec is not None:
             logger.flush()
             rec.flush()
             rec.disconnect()
-            os.replace(tmp, final)
+            if tmp is not None:
+                os.replace(tmp, final)
 
 
 def merge_recordings(paths: list[Path], out: Path) -> None:
@@ -93,10 +97,11 @@ def merge_recordings(paths: list[Path], out: Path) -> None:
 
 
 @contextmanager
-def study_observers(out_dir, keys: list[str], rerun_file=None, stream_port: int | None = None, stream_host: str = DEFAULT_HOST):
-    """The ``observe`` factory for ``run_study`` (None when neither option is given), serving the
-    stream while the study runs and merging the recordings of ``keys`` into ``rerun_file`` after."""
-    if rerun_file is None and stream_port is None:
+def study_observers(out_dir, keys: list[str], rerun_file=None, stream_port: int | None = None, stream_host: str = DEFAULT_HOST, live: str | None = None):
+    """The ``observe`` factory for ``run_study`` (None when no option is given), serving the
+    stream while the study runs, sending every trial to one live viewer (``live`` "spawn"/"web"),
+    and merging the recordings of ``keys`` into ``rerun_file`` after."""
+    if rerun_file is None and stream_port is None and live is None:
         yield None
         return
     if rerun_file is not None and Path(rerun_file).suffix != ".rrd":
@@ -128,7 +133,8 @@ def study_observers(out_dir, keys: list[str], rerun_file=None, stream_port: int 
 
             forward = threading.Thread(target=pump, name="twin-stream-pump", daemon=True)
             forward.start()
-        yield TrialObservers(None if rerun_dir is None else str(rerun_dir), q)
+        live_url = None if live is None else start_viewer(live)
+        yield TrialObservers(None if rerun_dir is None else str(rerun_dir), q, live_url=live_url)
     finally:
         stop.set()
         if forward is not None:

@@ -1,7 +1,10 @@
-"""``benchmark --rerun FILE.rrd --stream PORT`` end to end on a one-trial study: the recording is
-merged and verifies, a subscriber sees the trial, a subscriber that drops out mid-run harms nothing."""
+"""``benchmark --rerun FILE.rrd --stream PORT --live web`` end to end on a one-trial study: the
+recording is merged and verifies, a subscriber sees the trial, a subscriber that drops out mid-run
+harms nothing, the trial also streams to a live web viewer."""
 
 import json
+import os
+import signal
 import socket
 import subprocess
 import threading
@@ -49,11 +52,19 @@ def test_study_records_and_streams_and_survives_a_client_leaving(tmp_path, monke
     full, partial = [], []
     clients = [threading.Thread(target=_client, args=(port, full, None)), threading.Thread(target=_client, args=(port, partial, 20))]
     out, rrd = tmp_path / "study", tmp_path / "study.rrd"
-    with study_observers(out, keys, rrd, port) as observe:
-        for c in clients:
-            c.start()
-        time.sleep(0.5)  # let both subscribe before the trial starts
-        summary = run_study(config, out, workers=1, observe=observe)
+    viewers_before = len(rerun_twin.VIEWERS)
+    try:
+        with study_observers(out, keys, rrd, port, live="web") as observe:  # and one live web viewer
+            for c in clients:
+                c.start()
+            time.sleep(0.5)  # let both subscribe before the trial starts
+            summary = run_study(config, out, workers=1, observe=observe)
+        (viewer,) = rerun_twin.VIEWERS[viewers_before:]
+        assert viewer.poll() is None, "the live viewer is still serving"
+    finally:
+        for process in rerun_twin.VIEWERS[viewers_before:]:
+            os.killpg(process.pid, signal.SIGTERM)
+            process.wait(timeout=10)
     for c in clients:
         c.join(timeout=30)
     assert summary["per_task"]["A"]["conditions"]["fixed"]["success_rate"] == 1.0
