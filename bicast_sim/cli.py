@@ -141,6 +141,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         experienced=min(args.experienced, args.participants),
         seed=args.seed,
         phantom=args.phantom,
+        perception=args.perception,
     )
     from bicast_sim.env.tasks import resolve_task
 
@@ -168,6 +169,8 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="study", help="output folder (an interrupted run resumes there)")
     parser.add_argument("--phantom", help="phantom file (.toml/.json); --task then names its targets")
     parser.add_argument("--workers", type=int, default=1, help="processes (results are identical for any count)")
+    parser.add_argument("--perception", choices=("truth", "tracker"), default="truth",
+                        help="the policies' safety stream [IoU, d_min]: simulator truth, or the RGB tracker (renders every step)")
     from bicast_sim.viz.cli import add_benchmark_arguments as add_twin_arguments
 
     add_twin_arguments(parser)  # --rerun FILE.rrd, --stream PORT

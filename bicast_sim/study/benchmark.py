@@ -49,8 +49,11 @@ class StudyConfig:
     phantom: str | None = None
     # The population's nominal operator (the calibrated defaults; the calibration script varies it).
     nominal_operator: OperatorParams = OperatorParams()
+    perception: str = "truth"  # the policies' safety stream: "truth" or "tracker" (RGB tracking)
 
     def __post_init__(self) -> None:
+        if self.perception not in ("truth", "tracker"):
+            raise ValueError(f"perception must be 'truth' or 'tracker', got {self.perception!r}")
         for c in self.conditions:
             if c in UNAVAILABLE:
                 raise ValueError(f"condition {c!r} is unavailable: {UNAVAILABLE[c]}")
@@ -93,7 +96,7 @@ def run_one(config: StudyConfig, spec: TrialSpec, observers=()) -> dict:
     trial_index = spec.order * len(config.tasks) + config.tasks.index(spec.task)
     operator = SyntheticOperator(params, env.task.route, env.twin.config, env.control_dt_s, trial_index=trial_index, seed=spec.seed, left_over=left_over)
     calibration = FsrCalibration((params.grip_baseline_N,) * 2, (params.override_grip_N,) * 2)
-    result = run_trial(env, operator, _policy(spec.condition, env.task), calibration, seed=spec.seed, observers=observers)
+    result = run_trial(env, operator, _policy(spec.condition, env.task), calibration, seed=spec.seed, observers=observers, perception=config.perception)
     m = result.metrics
     row = {**asdict(spec), "experienced": bool(params.experienced), "left_arm_over": result.left_arm_over}
     row.update({k: getattr(m, k) for k in ("completion_time_s", "path_length_cm", "avg_speed_cm_s", "collisions", "ldlj", "success")})
@@ -149,6 +152,8 @@ def run_study(config: StudyConfig, out: str | Path, workers: int = 1, progress: 
     out = Path(out)
     (out / "trials").mkdir(parents=True, exist_ok=True)
     meta = {"format_version": FORMAT_VERSION, **asdict(config)}
+    if config.perception == "truth":  # studies from before the option stay resumable
+        meta.pop("perception")
     meta_path = out / "study.json"
     if meta_path.exists():
         previous = json.loads(meta_path.read_text())

@@ -4,7 +4,10 @@ the policy sets α each control step from the context (intent features, safety m
 state), and the trial is logged and scored.
 
 The safety IoU comes from the geometric occlusion estimate (``render.occlusion``), the robot's
-visible footprint against its silhouette, so trials run without rendering.
+visible footprint against its silhouette, so trials run without rendering. With
+``perception="tracker"`` the policy's safety stream [IoU, d_min] comes instead from the RGB tracker
+(``perception.online.TrackerPerception``: the microscope rendered every step, the robot tracked, d_min
+from the tracked pose); the log keeps the true values and adds ``perceived_safety``.
 """
 
 from __future__ import annotations
@@ -50,7 +53,7 @@ class TrialResult:
     left_arm_over: str
 
 
-def run_trial(env, operator, policy, calibration: FsrCalibration, seed: int, costmap=None, observers=()) -> TrialResult:
+def run_trial(env, operator, policy, calibration: FsrCalibration, seed: int, costmap=None, observers=(), perception: str = "truth") -> TrialResult:
     """Run one episode of ``env`` (a ``NavigateEnv`` whose ``left_arm_over`` suits its task) with the
     given operator (``reset()``, ``act(observation)``) and authority policy (``reset()``,
     ``act(context)``). Each of ``observers`` is called after every control step as
@@ -61,6 +64,14 @@ def run_trial(env, operator, policy, calibration: FsrCalibration, seed: int, cos
     loop = SharedControlLoop(base, operator, calibration, seed, info, costmap=costmap)
     policy.reset()
     needs_iou = getattr(policy, "uses_occlusion", True)
+    if perception not in ("truth", "tracker"):
+        raise ValueError(f"perception must be 'truth' or 'tracker', got {perception!r}")
+    perceive = None
+    if perception == "tracker":
+        from bicast_sim.perception.online import TrackerPerception
+
+        perceive = TrackerPerception(base)
+        _, info = perceive.start(info)
     alpha = np.asarray(policy.act(_context(info, loop.features, 1.0)), dtype=float)
     log = TrialLog()
     done = False
@@ -83,8 +94,13 @@ def run_trial(env, operator, policy, calibration: FsrCalibration, seed: int, cos
         log.contact.append(info["contact"])
         for observe in observers:
             observe(base, loop, step, iou, policy)
+        if perceive is not None:  # the policy sees the tracker's [IoU, d_min], not the truth
+            iou, info = perceive.step(info)
         alpha = np.asarray(policy.act(_context(info, step.intent.features, iou)), dtype=float)
     a = log.arrays()
+    if perceive is not None:
+        a["perceived_safety"] = perceive.log()[1:]  # per step: IoU, d_min, x, y, yaw, lost
+        perceive.close()
     metrics = trial_metrics(a["time_s"], a["robot_pose"][:, :2], a["contact"], bool(info["success"]))
     return TrialResult(
         metrics=metrics,

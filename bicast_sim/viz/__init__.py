@@ -21,7 +21,20 @@ _WHERE = {
     "TrialStreamer": "wrappers",
 }
 
-__all__ = sorted(_WHERE)
+__all__ = [
+    "ENTITIES",
+    "PROTOCOL",
+    "RerunRecorder",
+    "StreamPublisher",
+    "TrialRecorder",
+    "TrialStreamer",
+    "TwinLogger",
+    "TwinStream",
+    "default_blueprint",
+    "open_recording",
+    "state_message",
+    "telemetry_off",
+]
 
 
 def __getattr__(name: str):

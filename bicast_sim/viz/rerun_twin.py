@@ -56,8 +56,8 @@ import numpy as np
 # when it first logs, so set before rerun is used; a user's own setting wins).
 os.environ.setdefault("RERUN_LOG_TIME", "false")
 
-import rerun as rr  # noqa: E402
-import rerun.blueprint as rrb  # noqa: E402
+import rerun as rr
+import rerun.blueprint as rrb
 
 from bicast_sim.physics import magnetics, units
 from bicast_sim.physics.manipulator import ARMS, shaft_directions
@@ -187,7 +187,7 @@ def telemetry_off() -> None:
     if _TELEMETRY_OFF:
         return
     os.environ.setdefault("TELEMETRY_ENABLED", "false")
-    result = subprocess.run([rerun_executable(), "analytics", "disable"], capture_output=True, text=True, timeout=60)
+    result = subprocess.run([rerun_executable(), "analytics", "disable"], check=False, capture_output=True, text=True, timeout=60)
     if result.returncode != 0:
         raise RuntimeError(f"'rerun analytics disable' failed: {result.stderr.strip()}")
     log.info("rerun viewer analytics disabled (rerun analytics disable)")
@@ -338,7 +338,9 @@ class TwinLogger:
             import trimesh
             from shapely.geometry.polygon import orient
 
-            oil = trimesh.creation.extrude_polygon(orient(twin.phantom.lumen, 1.0), 0.02)
+            lumen = twin.phantom.lumen
+            parts = list(lumen.geoms) if hasattr(lumen, "geoms") else [lumen]
+            oil = trimesh.util.concatenate([trimesh.creation.extrude_polygon(orient(p, 1.0), 0.02) for p in parts])
             oil.apply_translation([0.0, 0.0, cfg.floor_top_mm])
             rec.log("world/phantom/oil", rr.Mesh3D(vertex_positions=oil.vertices, triangle_indices=oil.faces, albedo_factor=COLOURS["oil"]), static=True)
             robot = cfg.robot
@@ -487,9 +489,8 @@ class TwinLogger:
 
     def _add(self, path: str, archetype, time_s: float, style: dict | None = None, **fields) -> None:
         """Buffer one row of ``archetype`` for ``path`` (non-finite scalars are skipped: no point)."""
-        if archetype is rr.Scalars:
-            if not math.isfinite(float(fields["scalars"])):
-                return
+        if archetype is rr.Scalars and not math.isfinite(float(fields["scalars"])):
+            return
         buffer = self._rows.get(path)
         if buffer is None:
             if style:  # constant styling once, static

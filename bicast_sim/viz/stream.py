@@ -44,6 +44,7 @@ import socket
 import threading
 from collections import deque
 from dataclasses import dataclass
+from typing import Self
 
 import numpy as np
 
@@ -139,7 +140,7 @@ class TwinStream:
         self.published = 0
 
     # -------------------------------------------------------------------------- lifecycle
-    def start(self) -> TwinStream:
+    def start(self) -> Self:
         if self._running:
             return self
         server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
@@ -178,7 +179,7 @@ class TwinStream:
         self._wake_r.close()
         self._wake_w.close()
 
-    def __enter__(self) -> TwinStream:
+    def __enter__(self) -> Self:
         return self.start()
 
     def __exit__(self, *exc) -> None:

@@ -89,7 +89,7 @@ def merge_recordings(paths: list[Path], out: Path) -> None:
     """``rerun rrd merge`` of ``paths`` into ``out`` (written under a temporary name, then renamed)."""
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.partial.rrd")
-    result = subprocess.run([rerun_executable(), "rrd", "merge", "-o", str(tmp), *map(str, paths)], capture_output=True, text=True)
+    result = subprocess.run([rerun_executable(), "rrd", "merge", "-o", str(tmp), *map(str, paths)], check=False, capture_output=True, text=True)
     if result.returncode != 0:
         tmp.unlink(missing_ok=True)
         raise RuntimeError(f"rerun rrd merge failed: {result.stderr.strip()[-2000:]}")

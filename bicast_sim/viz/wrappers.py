@@ -11,12 +11,15 @@ infos through unchanged and only read the twin.
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import gymnasium as gym
 
 from bicast_sim.viz.rerun_twin import TwinLogger, open_recording
 from bicast_sim.viz.stream import state_message
+
+log = logging.getLogger(__name__)
 
 
 def _twin_of(base):
@@ -157,10 +160,16 @@ class RerunRecorder(gym.Wrapper):
             path, plan = loop.pilot.path, loop.pilot.plan
         elif self._plan:
             from bicast_sim.control.autonomy import AutonomousPilot, goal_for_plan
+            from bicast_sim.control.planner import ArmCollisionError, PlanningError
 
-            pilot = AutonomousPilot(self._twin, goal_for_plan(_task_of(base)))
-            self.logger.log_scene(self._twin, costmap=pilot.costmap)
-            path, plan = pilot.path, pilot.plan
+            try:  # drawn for reference only: a plan that cannot be made is no reason to stop
+                pilot = AutonomousPilot(self._twin, goal_for_plan(_task_of(base)))
+                self.logger.log_scene(self._twin, costmap=pilot.costmap)
+                path, plan = pilot.path, pilot.plan
+            except (PlanningError, ArmCollisionError) as exc:
+                log.warning("no reference plan drawn: %s", exc)
+                self.logger.log_scene(self._twin)
+                path = plan = None
         else:
             self.logger.log_scene(self._twin)
             path = plan = None

@@ -19,8 +19,14 @@ from bicast_sim.operators.fsr import FsrCalibration
 from bicast_sim.operators.human import SyntheticOperator
 from bicast_sim.operators.population import draw_population
 from bicast_sim.study.trial import run_trial
-from bicast_sim.viz import ENTITIES, RerunRecorder, TrialRecorder, TwinLogger, open_recording
-from bicast_sim.viz import rerun_twin
+from bicast_sim.viz import (
+    ENTITIES,
+    RerunRecorder,
+    TrialRecorder,
+    TwinLogger,
+    open_recording,
+    rerun_twin,
+)
 
 
 @pytest.fixture(autouse=True)
@@ -31,7 +37,7 @@ def private_rerun_config(tmp_path, monkeypatch):
 
 
 def verify(path) -> None:
-    result = subprocess.run([rerun_twin.rerun_executable(), "rrd", "verify", str(path)], capture_output=True, text=True, timeout=120)
+    result = subprocess.run([rerun_twin.rerun_executable(), "rrd", "verify", str(path)], check=False, capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     assert "verified without error" in result.stderr + result.stdout
 
@@ -88,7 +94,7 @@ def test_trial_recording_verifies_holds_every_entity_and_leaves_the_trial_unchan
     rec.flush()
     rec.disconnect()
     verify(path)
-    expected = set("/" + e for e in ENTITIES) - {"/microscope/rgb"}  # nothing rendered in a trial
+    expected = {"/" + e for e in ENTITIES} - {"/microscope/rgb"}  # nothing rendered in a trial
     assert expected <= entity_paths(path)
     assert rr.chunk.RrdReader(str(path)).blueprints(), "the default blueprint is in the file"
     # One timeline, the control rate's simulated time (no wall-clock log_time).
@@ -111,11 +117,11 @@ def test_trial_recording_verifies_holds_every_entity_and_leaves_the_trial_unchan
 def test_env_wrappers_record_shared_control_and_rendered_frames(tmp_path):
     path = tmp_path / "shared.rrd"
     env = RerunRecorder(gym.make("BiCAST/SharedControl-v0", task="A", time_limit_s=0.2), path, field_grid=0)
-    obs, info = env.reset(seed=0)
+    env.reset(seed=0)
     alphas = []
     done = False
     while not done:
-        obs, _, terminated, truncated, info = env.step(np.array([0.25, 0.75]))
+        _, _, terminated, truncated, info = env.step(np.array([0.25, 0.75]))
         alphas.append(info["alpha"])
         done = terminated or truncated
     env.close()
@@ -155,13 +161,13 @@ def test_web_viewer_serves_on_loopback_only_with_analytics_off(tmp_path, capsys)
         assert "http://127.0.0.1:" in url
         ports = [int(p) for p in re.findall(r"127\.0\.0\.1:(\d+)", url)]
         assert len(ports) == 2  # the web viewer (HTTP) and its gRPC proxy
-        listening = subprocess.run(["ss", "-ltnH"], capture_output=True, text=True).stdout
+        listening = subprocess.run(["ss", "-ltnH"], check=False, capture_output=True, text=True).stdout
         for port in ports:
             mine = [line.split()[3] for line in listening.splitlines() if line.split()[3].endswith(f":{port}")]
             assert mine and all(a.startswith("127.0.0.1:") for a in mine), mine
             with socket.create_connection(("127.0.0.1", port), timeout=2):
                 pass
-        config = subprocess.run([rerun_twin.rerun_executable(), "analytics", "config"], capture_output=True, text=True).stdout
+        config = subprocess.run([rerun_twin.rerun_executable(), "analytics", "config"], check=False, capture_output=True, text=True).stdout
         assert '"analytics_enabled": false' in config
     finally:
         rec.disconnect()

@@ -132,6 +132,5 @@ def test_messages_are_strict_json_and_bad_settings_are_refused():
     assert line.endswith(b"\n") and line.count(b"\n") == 1
     with pytest.raises(ValueError, match="queue_size"):
         TwinStream(queue_size=0)
-    with TwinStream() as a:
-        with pytest.raises(OSError, match="cannot listen"):
-            TwinStream(port=a.port).start()
+    with TwinStream() as a, pytest.raises(OSError, match="cannot listen"):
+        TwinStream(port=a.port).start()

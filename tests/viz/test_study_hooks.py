@@ -77,7 +77,7 @@ def test_study_records_and_streams_and_survives_a_client_leaving(tmp_path, monke
     assert full[-1]["event"] == "end" and full[-1]["success"] is True
     assert sum(m["type"] == "state" for m in partial) == 20
     # The recording: one trial, merged, verified.
-    result = subprocess.run([rerun_twin.rerun_executable(), "rrd", "verify", str(rrd)], capture_output=True, text=True)
+    result = subprocess.run([rerun_twin.rerun_executable(), "rrd", "verify", str(rrd)], check=False, capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     recordings = rr.chunk.RrdReader(str(rrd)).recordings()
     assert [r.recording_id for r in recordings] == keys
