@@ -50,5 +50,27 @@ class TrackerPerception:
         iou = 0.0 if r.status == "lost" else float(r.iou)
         return np.array([iou, d_min])
 
+    def start(self, info: dict) -> tuple[float, dict]:
+        """After the env's reset: register, and return (IoU, ``info`` with ``wall_distance_mm`` from the
+        tracked pose)."""
+        self.history: list[list[float]] = []
+        self.reset()
+        return self._answer(info)
+
+    def step(self, info: dict) -> tuple[float, dict]:
+        """After each env step: track, and return (IoU, ``info`` with the tracked d_min)."""
+        self.update()
+        return self._answer(info)
+
+    def _answer(self, info: dict) -> tuple[float, dict]:
+        iou, d_min = self.safety()
+        pose = self.last.pose
+        self.history.append([iou, d_min, *pose, float(self.last.status == "lost")])
+        return float(iou), {**info, "wall_distance_mm": d_min}
+
+    def log(self) -> np.ndarray:
+        """(T, 6) per step: tracker IoU, tracked d_min (mm), tracked x, y (mm), yaw (rad), lost (0/1)."""
+        return np.asarray(self.history, dtype=float)
+
     def close(self) -> None:
         self.camera.close()
