@@ -33,7 +33,9 @@ def trial(task: str, observers) -> tuple[float, int]:
     params = draw_population(8, 2, seed=0)[1]
     left = arm_assignment_for(task)
     env = NavigateEnv(task=task, left_arm_over=left)
-    op = SyntheticOperator(params, env.task.route, env.twin.config, env.control_dt_s, seed=5, left_over=left)
+    op = SyntheticOperator(
+        params, env.task.route, env.twin.config, env.control_dt_s, seed=5, left_over=left
+    )
     cal = FsrCalibration((params.grip_baseline_N,) * 2, (params.override_grip_N,) * 2)
     start = time.perf_counter()
     result = run_trial(env, op, load_policy("fixed"), cal, seed=5, observers=observers)
@@ -87,7 +89,9 @@ def main() -> None:
                 elif name.startswith("rerun"):
                     path = Path(tmp) / f"{rep}_{len(name)}.rrd"
                     rec = open_recording(path)
-                    observer = Timed(TrialRecorder(TwinLogger(rec, field_grid=0 if "no field" in name else 5)))
+                    observer = Timed(
+                        TrialRecorder(TwinLogger(rec, field_grid=0 if "no field" in name else 5))
+                    )
                 else:
                     observer = Timed(TrialStreamer(stream.publish, f"bench-{rep}"))
                 wall, steps = trial(args.task, [observer] if observer else [])
@@ -95,12 +99,18 @@ def main() -> None:
                     rec.flush()
                     rec.disconnect()
                     sizes[name] = os.path.getsize(path) / steps
-                results.setdefault(name, []).append((wall / steps, (observer.total / steps) if observer else 0.0, steps))
+                results.setdefault(name, []).append(
+                    (wall / steps, (observer.total / steps) if observer else 0.0, steps)
+                )
         stop.set()
         thread.join(timeout=2)
     base = statistics.median(r[0] for r in results["none"])
-    print(f"task {args.task}, fixed authority, {results['none'][0][2]} control steps per trial, median of {args.repeats}:")
-    print("| observers | ms per control step | vs none | observer's own ms per step | recording per step |")
+    print(
+        f"task {args.task}, fixed authority, {results['none'][0][2]} control steps per trial, median of {args.repeats}:"
+    )
+    print(
+        "| observers | ms per control step | vs none | observer's own ms per step | recording per step |"
+    )
     print("|---|---|---|---|---|")
     for name, rows in results.items():
         per = statistics.median(r[0] for r in rows)

@@ -98,7 +98,9 @@ class Study:
         self.folder = Path(folder)
         csv_path = self.folder / "trials.csv"
         if not csv_path.is_file():
-            raise FileNotFoundError(f"{self.folder} is not a study folder: no trials.csv (run 'benchmark --out {self.folder}' first)")
+            raise FileNotFoundError(
+                f"{self.folder} is not a study folder: no trials.csv (run 'benchmark --out {self.folder}' first)"
+            )
         with csv_path.open(newline="") as f:
             self.rows = list(csv.DictReader(f))
         if not self.rows:
@@ -112,14 +114,24 @@ class Study:
         self.meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
         present = list(dict.fromkeys(r["condition"] for r in self.rows))
         # The study's own order (summary.json), else the order of first appearance.
-        self.conditions = [c for c in self.summary.get("conditions", []) if c in present] + [c for c in present if c not in self.summary.get("conditions", [])]
+        self.conditions = [c for c in self.summary.get("conditions", []) if c in present] + [
+            c for c in present if c not in self.summary.get("conditions", [])
+        ]
         tasks = list(dict.fromkeys(r["task"] for r in self.rows))
-        self.tasks = [t for t in self.summary.get("tasks", []) if t in tasks] + [t for t in tasks if t not in self.summary.get("tasks", [])]
+        self.tasks = [t for t in self.summary.get("tasks", []) if t in tasks] + [
+            t for t in tasks if t not in self.summary.get("tasks", [])
+        ]
 
     def key(self, row: dict) -> str:
         from bicast_sim.study.protocol import TrialSpec
 
-        return TrialSpec(int(row["participant"]), row["condition"], row["task"], int(row.get("order", 0)), int(row.get("seed", 0))).key
+        return TrialSpec(
+            int(row["participant"]),
+            row["condition"],
+            row["task"],
+            int(row.get("order", 0)),
+            int(row.get("seed", 0)),
+        ).key
 
     def trajectory(self, row: dict) -> dict | None:
         path = self.folder / "trials" / f"{self.key(row)}.npz"
@@ -129,7 +141,14 @@ class Study:
             return {k: z[k] for k in z.files}
 
     def values(self, metric: str, condition: str, task: str) -> np.ndarray:
-        v = np.array([float(r[metric]) for r in self.rows if r["condition"] == condition and r["task"] == task], dtype=float)
+        v = np.array(
+            [
+                float(r[metric])
+                for r in self.rows
+                if r["condition"] == condition and r["task"] == task
+            ],
+            dtype=float,
+        )
         return v[np.isfinite(v)]
 
     def significant_pairs(self, task: str, metric: str) -> list[dict]:
@@ -159,7 +178,9 @@ def trajectory_figure(study: Study, task: str, out_stem: Path) -> list[Path]:
     t = resolve_task(task, study.meta.get("phantom"))
     lumen = t.phantom.lumen
     rings = [np.asarray(lumen.exterior.coords)] + [np.asarray(r.coords) for r in lumen.interiors]
-    codes = np.concatenate([[MplPath.MOVETO] + [MplPath.LINETO] * (len(r) - 2) + [MplPath.CLOSEPOLY] for r in rings])
+    codes = np.concatenate(
+        [[MplPath.MOVETO] + [MplPath.LINETO] * (len(r) - 2) + [MplPath.CLOSEPOLY] for r in rings]
+    )
     lumen_path = MplPath(np.concatenate(rings), codes)
     n = len(study.conditions)
     cols = 2 if n > 1 else 1
@@ -167,13 +188,21 @@ def trajectory_figure(study: Study, task: str, out_stem: Path) -> list[Path]:
     xmin, ymin, xmax, ymax = t.phantom.bounds_mm
     aspect = (ymax - ymin) / (xmax - xmin)
     with paper_style():
-        fig, axes = plt.subplots(rows, cols, figsize=(COLUMN_WIDTH_IN, rows * COLUMN_WIDTH_IN / cols * aspect + 0.35), layout="constrained", squeeze=False)
+        fig, axes = plt.subplots(
+            rows,
+            cols,
+            figsize=(COLUMN_WIDTH_IN, rows * COLUMN_WIDTH_IN / cols * aspect + 0.35),
+            layout="constrained",
+            squeeze=False,
+        )
         for i, ax in enumerate(axes.ravel()):
             if i >= n:
                 ax.axis("off")
                 continue
             c = study.conditions[i]
-            ax.add_patch(PathPatch(lumen_path, facecolor="#f3c9c4", edgecolor="#7a7a7a", linewidth=0.4))
+            ax.add_patch(
+                PathPatch(lumen_path, facecolor="#f3c9c4", edgecolor="#7a7a7a", linewidth=0.4)
+            )
             starts = []
             for r in (r for r in study.rows if r["condition"] == c and r["task"] == task):
                 traj = study.trajectory(r)
@@ -212,15 +241,43 @@ def metrics_figure(study: Study, task: str, out_stem: Path) -> list[Path]:
         for ax, (metric, label) in zip(axes.ravel(), METRICS, strict=False):
             data = [study.values(metric, c, task) for c in study.conditions]
             positions = np.arange(n)
-            parts = ax.boxplot([d if d.size else [np.nan] for d in data], positions=positions, widths=0.55, patch_artist=True, showfliers=False, medianprops={"color": "black", "linewidth": 0.8}, whiskerprops={"linewidth": 0.6}, capprops={"linewidth": 0.6})
+            parts = ax.boxplot(
+                [d if d.size else [np.nan] for d in data],
+                positions=positions,
+                widths=0.55,
+                patch_artist=True,
+                showfliers=False,
+                medianprops={"color": "black", "linewidth": 0.8},
+                whiskerprops={"linewidth": 0.6},
+                capprops={"linewidth": 0.6},
+            )
             for i, box in enumerate(parts["boxes"]):
-                box.set(facecolor=condition_colour(study.conditions[i], i), alpha=0.45, linewidth=0.6)
+                box.set(
+                    facecolor=condition_colour(study.conditions[i], i), alpha=0.45, linewidth=0.6
+                )
             for i, d in enumerate(data):
-                ax.plot(i + rng.uniform(-0.12, 0.12, d.size), d, "o", color=condition_colour(study.conditions[i], i), markersize=1.8, alpha=0.9)
-            ax.set_xticks(positions, [_short(c) for c in study.conditions], rotation=30, ha="right", rotation_mode="anchor")
+                ax.plot(
+                    i + rng.uniform(-0.12, 0.12, d.size),
+                    d,
+                    "o",
+                    color=condition_colour(study.conditions[i], i),
+                    markersize=1.8,
+                    alpha=0.9,
+                )
+            ax.set_xticks(
+                positions,
+                [_short(c) for c in study.conditions],
+                rotation=30,
+                ha="right",
+                rotation_mode="anchor",
+            )
             ax.set_title(label, pad=2)
             ax.grid(axis="y", alpha=0.3, linewidth=0.4)
-            finite = np.concatenate([d for d in data if d.size]) if any(d.size for d in data) else np.array([0.0, 1.0])
+            finite = (
+                np.concatenate([d for d in data if d.size])
+                if any(d.size for d in data)
+                else np.array([0.0, 1.0])
+            )
             lo, hi = float(finite.min()), float(finite.max())
             span = max(hi - lo, 1e-9)
             level = 0
@@ -229,25 +286,52 @@ def metrics_figure(study: Study, task: str, out_stem: Path) -> list[Path]:
                     continue
                 a, b = study.conditions.index(pair["a"]), study.conditions.index(pair["b"])
                 y = hi + span * (0.08 + 0.13 * level)
-                ax.plot([a, a, b, b], [y - span * 0.03, y, y, y - span * 0.03], color="black", linewidth=0.6)
-                ax.text(0.5 * (a + b), y, _stars(pair["p_adjusted"]), ha="center", va="bottom", fontsize=6.5)
+                ax.plot(
+                    [a, a, b, b],
+                    [y - span * 0.03, y, y, y - span * 0.03],
+                    color="black",
+                    linewidth=0.6,
+                )
+                ax.text(
+                    0.5 * (a + b),
+                    y,
+                    _stars(pair["p_adjusted"]),
+                    ha="center",
+                    va="bottom",
+                    fontsize=6.5,
+                )
                 level += 1
             ax.set_ylim(lo - 0.08 * span, hi + span * (0.12 + 0.13 * level))
         legend_ax = axes.ravel()[-1]
         legend_ax.axis("off")
         has_stats = bool(study.summary.get("per_task", {}).get(task, {}).get("statistics"))
-        note = "brackets: Wilcoxon signed-\nrank pairs, Bonferroni:\n* p<.05  ** p<.01  *** p<.001" if has_stats else "no statistics in\nsummary.json"
+        note = (
+            "brackets: Wilcoxon signed-\nrank pairs, Bonferroni:\n* p<.05  ** p<.01  *** p<.001"
+            if has_stats
+            else "no statistics in\nsummary.json"
+        )
         rows_t = [r for r in study.rows if r["task"] == task]
         participants = len({r["participant"] for r in rows_t})
         if has_stats and not any(study.significant_pairs(task, m) for m, _ in METRICS):
             note += "\n(no pair significant here)"
-        legend_ax.text(0.0, 0.5, f"Task {task}\n{participants} participants, {len(study.conditions)} conditions\n\n{note}", fontsize=6.5, va="center", transform=legend_ax.transAxes)
+        legend_ax.text(
+            0.0,
+            0.5,
+            f"Task {task}\n{participants} participants, {len(study.conditions)} conditions\n\n{note}",
+            fontsize=6.5,
+            va="center",
+            transform=legend_ax.transAxes,
+        )
         paths = save_figure(fig, out_stem)
         plt.close(fig)
     return paths
 
 
-def overview_figure(study: Study, out_path: str | Path, metrics=("completion_time_s", "path_length_cm", "collisions", "smoothness")) -> Path:
+def overview_figure(
+    study: Study,
+    out_path: str | Path,
+    metrics=("completion_time_s", "path_length_cm", "collisions", "smoothness"),
+) -> Path:
     """All tasks side by side, one panel per metric, a box per condition (the README's overview;
     double-column width, 7.16 in). Writes ``out_path`` (its suffix picks the format)."""
     import matplotlib.pyplot as plt
@@ -255,14 +339,24 @@ def overview_figure(study: Study, out_path: str | Path, metrics=("completion_tim
     labels = dict(METRICS)
     out_path = Path(out_path)
     with paper_style():
-        fig, axes = plt.subplots(1, len(metrics), figsize=(7.16, 2.2), layout="constrained", squeeze=False)
+        fig, axes = plt.subplots(
+            1, len(metrics), figsize=(7.16, 2.2), layout="constrained", squeeze=False
+        )
         n = len(study.conditions)
         width = 0.8 / n
         for ax, metric in zip(axes[0], metrics, strict=True):
             for ci, c in enumerate(study.conditions):
                 data = [study.values(metric, c, t) for t in study.tasks]
                 pos = np.arange(len(study.tasks)) + (ci - (n - 1) / 2) * width
-                bp = ax.boxplot([d if d.size else [np.nan] for d in data], positions=pos, widths=width * 0.9, patch_artist=True, manage_ticks=False, flierprops={"markersize": 2}, medianprops={"color": "black", "linewidth": 0.8})
+                bp = ax.boxplot(
+                    [d if d.size else [np.nan] for d in data],
+                    positions=pos,
+                    widths=width * 0.9,
+                    patch_artist=True,
+                    manage_ticks=False,
+                    flierprops={"markersize": 2},
+                    medianprops={"color": "black", "linewidth": 0.8},
+                )
                 for box in bp["boxes"]:
                     box.set(facecolor=condition_colour(c, ci), alpha=0.6, linewidth=0.6)
             ax.set_xticks(np.arange(len(study.tasks)), [f"task {t}" for t in study.tasks])
@@ -270,7 +364,10 @@ def overview_figure(study: Study, out_path: str | Path, metrics=("completion_tim
             ax.grid(axis="y", alpha=0.3, linewidth=0.4)
         from matplotlib.patches import Patch
 
-        handles = [Patch(facecolor=condition_colour(c, i), alpha=0.6, label=c) for i, c in enumerate(study.conditions)]
+        handles = [
+            Patch(facecolor=condition_colour(c, i), alpha=0.6, label=c)
+            for i, c in enumerate(study.conditions)
+        ]
         fig.legend(handles=handles, loc="outside lower center", ncol=n, frameon=False)
         out_path.parent.mkdir(parents=True, exist_ok=True)
         tmp = out_path.with_name(f".{out_path.stem}.partial{out_path.suffix}")
@@ -290,7 +387,10 @@ def default_alpha_trials(study: Study) -> list[dict]:
         for c in adaptive + [c for c in study.conditions if c not in adaptive]:
             if best is not None and c not in adaptive and best["condition"] in adaptive:
                 break
-            rows = sorted((r for r in study.rows if r["condition"] == c and r["task"] == task), key=lambda r: int(r["participant"]))
+            rows = sorted(
+                (r for r in study.rows if r["condition"] == c and r["task"] == task),
+                key=lambda r: int(r["participant"]),
+            )
             if not rows:
                 continue
             traj = study.trajectory(rows[0])
@@ -310,18 +410,29 @@ def alpha_figure(study: Study, row: dict, out_stem: Path) -> list[Path]:
 
     traj = study.trajectory(row)
     if traj is None:
-        raise FileNotFoundError(f"no trajectory for trial {study.key(row)} in {study.folder / 'trials'}")
+        raise FileNotFoundError(
+            f"no trajectory for trial {study.key(row)} in {study.folder / 'trials'}"
+        )
     t, alpha = traj["time_s"], traj["alpha"]
     contact = traj.get("contact", np.zeros(len(t), dtype=bool)).astype(bool)
     with paper_style():
-        fig, (ax, ax2) = plt.subplots(2, 1, figsize=(COLUMN_WIDTH_IN, 2.4), sharex=True, layout="constrained", height_ratios=[2, 1])
+        fig, (ax, ax2) = plt.subplots(
+            2,
+            1,
+            figsize=(COLUMN_WIDTH_IN, 2.4),
+            sharex=True,
+            layout="constrained",
+            height_ratios=[2, 1],
+        )
         ax.plot(t, alpha[:, 0], color="#d62728", label="α$_L$")
         ax.plot(t, alpha[:, 1], color="#1f77b4", label="α$_R$", linestyle="--")
         ax.set_ylim(-0.03, 1.0)
         ax.axhline(0.9, color="gray", linewidth=0.4, linestyle=":")
         ax.set_ylabel("authority α")
         ax.legend(loc="upper right", ncol=2, frameon=False)
-        ax.set_title(f"{row['condition']}, task {row['task']}, participant {row['participant']}", pad=2)
+        ax.set_title(
+            f"{row['condition']}, task {row['task']}, participant {row['participant']}", pad=2
+        )
         if "wall_distance_mm" in traj:
             ax2.plot(t, traj["wall_distance_mm"], color="black", linewidth=0.7)
         ax2.set_ylabel("d$_{min}$ (mm)")
@@ -340,17 +451,29 @@ def alpha_figure(study: Study, row: dict, out_stem: Path) -> list[Path]:
 KINDS = ("overview", "metrics", "trajectories", "alpha", "tlx")
 
 
-def make_figures(study_dir, out=None, trials: list[str] | None = None, tlx=None, tlx_weights=None, tlx_scale: float = 100.0, only=KINDS) -> list[Path]:
+def make_figures(
+    study_dir,
+    out=None,
+    trials: list[str] | None = None,
+    tlx=None,
+    tlx_weights=None,
+    tlx_scale: float = 100.0,
+    only=KINDS,
+) -> list[Path]:
     """The figures of a study folder (see the module docstring; ``only`` picks some of ``KINDS``);
     returns the files written."""
     unknown = set(only) - set(KINDS)
     if unknown:
-        raise ValueError(f"unknown figure kind(s) {sorted(unknown)}; choose from {', '.join(KINDS)}")
+        raise ValueError(
+            f"unknown figure kind(s) {sorted(unknown)}; choose from {', '.join(KINDS)}"
+        )
     study = Study(study_dir)
     rows_by_key = {study.key(r): r for r in study.rows}
     unknown = [k for k in trials or () if k not in rows_by_key]
     if unknown:  # before drawing anything
-        raise ValueError(f"unknown trial key(s) {unknown}; the study's keys look like {next(iter(rows_by_key))}")
+        raise ValueError(
+            f"unknown trial key(s) {unknown}; the study's keys look like {next(iter(rows_by_key))}"
+        )
     out = Path(out) if out else study.folder / "figures"
     written: list[Path] = []
     has_npz = any(study.trajectory(r) is not None for r in study.rows[:5])
@@ -379,20 +502,45 @@ def make_figures(study_dir, out=None, trials: list[str] | None = None, tlx=None,
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
-    only = KINDS if args.only is None else tuple(k.strip() for k in args.only.split(",") if k.strip())
-    written = make_figures(args.study, args.out, args.trial, args.tlx, args.tlx_weights, args.tlx_scale, only=only)
+    only = (
+        KINDS if args.only is None else tuple(k.strip() for k in args.only.split(",") if k.strip())
+    )
+    written = make_figures(
+        args.study, args.out, args.trial, args.tlx, args.tlx_weights, args.tlx_scale, only=only
+    )
     folder = written[0].parent if written else args.out
-    print(f"wrote {len(written)} files to {folder}: " + ", ".join(sorted({p.stem for p in written})))
+    print(
+        f"wrote {len(written)} files to {folder}: " + ", ".join(sorted({p.stem for p in written}))
+    )
     return 0
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("figures", help="the paper's figures from a study folder (PNG + PDF at column width)", description=__doc__.split("\n\n")[0])
-    p.add_argument("--from", dest="study", required=True, help="a benchmark output folder (trials.csv, summary.json, trials/)")
+    p = sub.add_parser(
+        "figures",
+        help="the paper's figures from a study folder (PNG + PDF at column width)",
+        description=__doc__.split("\n\n")[0],
+    )
+    p.add_argument(
+        "--from",
+        dest="study",
+        required=True,
+        help="a benchmark output folder (trials.csv, summary.json, trials/)",
+    )
     p.add_argument("--out", help="output folder (default STUDY_DIR/figures)")
-    p.add_argument("--trial", action="append", help="trial key for an α-trace figure (repeatable; default one per task)")
-    p.add_argument("--tlx", help="NASA-TLX responses CSV (bicast tlx format): adds the radar charts")
+    p.add_argument(
+        "--trial",
+        action="append",
+        help="trial key for an α-trace figure (repeatable; default one per task)",
+    )
+    p.add_argument(
+        "--tlx", help="NASA-TLX responses CSV (bicast tlx format): adds the radar charts"
+    )
     p.add_argument("--tlx-weights", help="the TLX pairwise-comparison weights CSV")
-    p.add_argument("--tlx-scale", type=float, default=100.0, help="TLX subscale maximum (default 100)")
-    p.add_argument("--only", help=f"comma-separated kinds to draw ({', '.join(KINDS)}; default all)")
+    p.add_argument(
+        "--tlx-scale", type=float, default=100.0, help="TLX subscale maximum (default 100)"
+    )
+    p.add_argument(
+        "--only", help=f"comma-separated kinds to draw ({', '.join(KINDS)}; default all)"
+    )
     p.set_defaults(func=cmd_figures)

@@ -55,16 +55,36 @@ import numpy as np
 from bicast_sim.study.stats import friedman, pairwise_wilcoxon
 
 DIMENSIONS = ("mental", "physical", "temporal", "performance", "effort", "frustration")
-LABELS = {"mental": "Mental", "physical": "Physical", "temporal": "Temporal", "performance": "Performance", "effort": "Effort", "frustration": "Frustration"}
+LABELS = {
+    "mental": "Mental",
+    "physical": "Physical",
+    "temporal": "Temporal",
+    "performance": "Performance",
+    "effort": "Effort",
+    "frustration": "Frustration",
+}
 PAIRS = tuple(combinations(DIMENSIONS, 2))  # the 15 comparisons
 N_COMPARISONS = len(PAIRS)
-RADAR_LABELS = {"mental": "Mental", "physical": "Physical", "temporal": "Temporal", "performance": "Perform.", "effort": "Effort", "frustration": "Frustr."}
+RADAR_LABELS = {
+    "mental": "Mental",
+    "physical": "Physical",
+    "temporal": "Temporal",
+    "performance": "Perform.",
+    "effort": "Effort",
+    "frustration": "Frustr.",
+}
 SCORES = ("raw_tlx", "weighted_tlx")
 SCORE_LABELS = {"raw_tlx": "Overall (raw TLX)", "weighted_tlx": "Weighted TLX"}
 ALL_TASKS = "all"
 # Condition order and colours of the paper's figure (manual red, fixed blue, discrete orange, Bi-CAST teal).
 KNOWN_CONDITIONS = ("manual", "fixed", "discrete", "bicast", "oracle")
-CONDITION_COLOURS = {"manual": "#d62728", "fixed": "#1f77b4", "discrete": "#ff7f0e", "bicast": "#17a2a2", "oracle": "#7f7f7f"}
+CONDITION_COLOURS = {
+    "manual": "#d62728",
+    "fixed": "#1f77b4",
+    "discrete": "#ff7f0e",
+    "bicast": "#17a2a2",
+    "oracle": "#7f7f7f",
+}
 
 
 class TlxError(ValueError):
@@ -75,7 +95,12 @@ class TlxError(ValueError):
 def _normalise_header(name: str) -> str:
     key = re.sub(r"[\s\-]+", "_", name.strip().lower())
     key = re.sub(r"_(demand|level)$", "", key)
-    return {"frustration_level": "frustration", "participant_id": "participant", "subject": "participant", "id": "participant"}.get(key, key)
+    return {
+        "frustration_level": "frustration",
+        "participant_id": "participant",
+        "subject": "participant",
+        "id": "participant",
+    }.get(key, key)
 
 
 def _condition_key(name: str) -> str:
@@ -124,7 +149,9 @@ def _read_csv(path: Path, what: str) -> tuple[list[str], list[tuple[int, dict]]]
     with path.open(newline="", encoding="utf-8-sig") as f:
         reader = csv.reader(f)
         header = None
-        for cells in reader:  # comment lines (first cell starting with '#') and blank lines before the header
+        for cells in (
+            reader
+        ):  # comment lines (first cell starting with '#') and blank lines before the header
             if cells and cells[0].lstrip().startswith("#") or not any(c.strip() for c in cells):
                 continue
             header = cells
@@ -142,15 +169,28 @@ def _read_csv(path: Path, what: str) -> tuple[list[str], list[tuple[int, dict]]]
             line = reader.line_num
             if not any(c.strip() for c in cells) or cells[0].lstrip().startswith("#"):
                 continue  # blank or comment line
-            if len(cells) > len(names) and any(c.strip() for c in cells[len(names):]):
-                raise TlxError(f"{path}: row {line} has {len(cells)} cells but the header has {len(names)} columns")
-            rows.append((line, {n: (cells[i].strip() if i < len(cells) else "") for i, n in enumerate(names) if n}))
+            if len(cells) > len(names) and any(c.strip() for c in cells[len(names) :]):
+                raise TlxError(
+                    f"{path}: row {line} has {len(cells)} cells but the header has {len(names)} columns"
+                )
+            rows.append(
+                (
+                    line,
+                    {
+                        n: (cells[i].strip() if i < len(cells) else "")
+                        for i, n in enumerate(names)
+                        if n
+                    },
+                )
+            )
     if not rows:
         raise TlxError(f"{path}: no data rows after the header")
     return names, rows
 
 
-def _check_columns(path: Path, names: list[str], required: tuple[str, ...], known: tuple[str, ...]) -> None:
+def _check_columns(
+    path: Path, names: list[str], required: tuple[str, ...], known: tuple[str, ...]
+) -> None:
     missing = [c for c in required if c not in names]
     for n in names:  # a near miss of a known column is a typo, not an extra column
         if n and n not in known:
@@ -158,7 +198,9 @@ def _check_columns(path: Path, names: list[str], required: tuple[str, ...], know
             if close and close[0] not in names:
                 raise TlxError(f"{path}: unknown column '{n}' (did you mean '{close[0]}'?)")
     if missing:
-        raise TlxError(f"{path}: missing column(s) {', '.join(repr(m) for m in missing)} (header: {', '.join(n for n in names if n)})")
+        raise TlxError(
+            f"{path}: missing column(s) {', '.join(repr(m) for m in missing)} (header: {', '.join(n for n in names if n)})"
+        )
 
 
 def _where(path: Path, line: int, row: dict) -> str:
@@ -173,26 +215,39 @@ def _number(path: Path, line: int, row: dict, column: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise TlxError(f"{_where(path, line, row)}: column '{column}' = {text!r} is not a number") from None
+        raise TlxError(
+            f"{_where(path, line, row)}: column '{column}' = {text!r} is not a number"
+        ) from None
     if not math.isfinite(value):
-        raise TlxError(f"{_where(path, line, row)}: column '{column}' = {text!r} is not a finite number")
+        raise TlxError(
+            f"{_where(path, line, row)}: column '{column}' = {text!r} is not a finite number"
+        )
     return value
 
 
 def _order_conditions(names: list[str]) -> tuple[str, ...]:
     unique = list(dict.fromkeys(names))
     rank = {c: i for i, c in enumerate(KNOWN_CONDITIONS)}
-    known = sorted((c for c in unique if _condition_key(c) in rank), key=lambda c: rank[_condition_key(c)])
+    known = sorted(
+        (c for c in unique if _condition_key(c) in rank), key=lambda c: rank[_condition_key(c)]
+    )
     return tuple(known + [c for c in unique if _condition_key(c) not in rank])
 
 
-def read_responses(path: str | Path, scale: float = 100.0, performance_reversed: bool = False) -> TlxData:
+def read_responses(
+    path: str | Path, scale: float = 100.0, performance_reversed: bool = False
+) -> TlxData:
     """Read and validate a responses file (format in the module docstring)."""
     path = Path(path)
     if not (math.isfinite(scale) and scale > 0):
         raise TlxError(f"the scale maximum must be a finite number > 0, got {scale}")
     names, rows = _read_csv(path, "responses")
-    _check_columns(path, names, ("participant", "condition", *DIMENSIONS), ("participant", "condition", "task", *DIMENSIONS))
+    _check_columns(
+        path,
+        names,
+        ("participant", "condition", *DIMENSIONS),
+        ("participant", "condition", "task", *DIMENSIONS),
+    )
     has_task = "task" in names
     responses, first_line = [], {}
     for line, row in rows:
@@ -202,19 +257,31 @@ def read_responses(path: str | Path, scale: float = 100.0, performance_reversed:
         ratings = np.array([_number(path, line, row, d) for d in DIMENSIONS])
         for d, v in zip(DIMENSIONS, ratings, strict=True):
             if not 0.0 <= v <= scale:
-                hint = " (a 0-100 questionnaire? use --scale 100)" if scale < 100 and v <= 100 else ""
-                raise TlxError(f"{_where(path, line, row)}: column '{d}' = {row[d]} is outside 0-{scale:g}{hint}")
+                hint = (
+                    " (a 0-100 questionnaire? use --scale 100)" if scale < 100 and v <= 100 else ""
+                )
+                raise TlxError(
+                    f"{_where(path, line, row)}: column '{d}' = {row[d]} is outside 0-{scale:g}{hint}"
+                )
         if performance_reversed:
-            ratings[DIMENSIONS.index("performance")] = scale - ratings[DIMENSIONS.index("performance")]
+            ratings[DIMENSIONS.index("performance")] = (
+                scale - ratings[DIMENSIONS.index("performance")]
+            )
         key = (row["participant"], row["condition"], row["task"] if has_task else ALL_TASKS)
         if key in first_line:
-            what = f"participant {key[0]}, condition {key[1]}" + (f", task {key[2]}" if has_task else "")
-            raise TlxError(f"{path}: rows {first_line[key]} and {line} both rate {what} (duplicate row)")
+            what = f"participant {key[0]}, condition {key[1]}" + (
+                f", task {key[2]}" if has_task else ""
+            )
+            raise TlxError(
+                f"{path}: rows {first_line[key]} and {line} both rate {what} (duplicate row)"
+            )
         first_line[key] = line
         responses.append(Response(line, *key, ratings=ratings))
     conditions = _order_conditions([r.condition for r in responses])
     tasks = tuple(dict.fromkeys(r.task for r in responses))
-    return TlxData(responses, float(scale), conditions, tuple(sorted(tasks)) if has_task else tasks, has_task)
+    return TlxData(
+        responses, float(scale), conditions, tuple(sorted(tasks)) if has_task else tasks, has_task
+    )
 
 
 # ------------------------------------------------------------------------------------ weights
@@ -281,7 +348,9 @@ def read_weights(path: str | Path, data: TlxData) -> TlxData:
                 if value == "":
                     raise TlxError(f"{_where(path, line, row)}: column '{col}' is empty")
                 if value not in (a, b):
-                    raise TlxError(f"{_where(path, line, row)}: column '{col}' = {row[col]!r} must be '{a}' or '{b}'")
+                    raise TlxError(
+                        f"{_where(path, line, row)}: column '{col}' = {row[col]!r} must be '{a}' or '{b}'"
+                    )
                 choices[(a, b)] = value
             tallies = tallies_from_choices(choices)
         else:
@@ -292,13 +361,20 @@ def read_weights(path: str | Path, data: TlxData) -> TlxData:
             tallies = tallies.astype(int)
         key = tuple(row[k] for k in keys)
         if key in table:
-            raise TlxError(f"{path}: rows {table[key][0]} and {line} both give weights for {', '.join(f'{k} {v}' for k, v in zip(keys, key, strict=True))} (duplicate row)")
+            raise TlxError(
+                f"{path}: rows {table[key][0]} and {line} both give weights for {', '.join(f'{k} {v}' for k, v in zip(keys, key, strict=True))} (duplicate row)"
+            )
         table[key] = (line, tallies)
     out = []
     for r in data.responses:
-        key = tuple({"participant": r.participant, "condition": r.condition, "task": r.task}[k] for k in keys)
+        key = tuple(
+            {"participant": r.participant, "condition": r.condition, "task": r.task}[k]
+            for k in keys
+        )
         if key not in table:
-            raise TlxError(f"{path}: no weights for {', '.join(f'{k} {v}' for k, v in zip(keys, key, strict=True))} (rated in row {r.line} of the responses)")
+            raise TlxError(
+                f"{path}: no weights for {', '.join(f'{k} {v}' for k, v in zip(keys, key, strict=True))} (rated in row {r.line} of the responses)"
+            )
         out.append(table[key][1])
     data.tallies = out
     return data
@@ -317,7 +393,9 @@ def weighted_tlx(ratings, tallies) -> np.ndarray:
     """Weighted TLX: Σ tally_i · rating_i / 15 per row (ratings and tallies (N, 6))."""
     r, t = np.asarray(ratings, dtype=float), np.asarray(tallies, dtype=float)
     if r.shape != t.shape or r.shape[-1] != len(DIMENSIONS):
-        raise ValueError(f"ratings {r.shape} and tallies {t.shape} must both be (N, {len(DIMENSIONS)})")
+        raise ValueError(
+            f"ratings {r.shape} and tallies {t.shape} must both be (N, {len(DIMENSIONS)})"
+        )
     return (r * t).sum(axis=-1) / N_COMPARISONS
 
 
@@ -337,20 +415,35 @@ def _statistics(data: TlxData, values: np.ndarray, task: str) -> dict:
         if task == ALL_TASKS or r.task == task:
             per.setdefault(r.participant, {}).setdefault(r.condition, []).append(float(v))
     complete = [p for p, by in per.items() if all(c in by for c in data.conditions)]
-    if task == ALL_TASKS and data.has_task:  # a participant's mean over tasks needs the same tasks everywhere
+    if (
+        task == ALL_TASKS and data.has_task
+    ):  # a participant's mean over tasks needs the same tasks everywhere
         complete = [p for p in complete if len({len(per[p][c]) for c in data.conditions}) == 1]
     excluded = sorted(set(per) - set(complete))
     entry: dict = {"n": len(complete), "excluded_participants": excluded}
     k = len(data.conditions)
     if len(complete) < 2 or k < 2:
-        entry["note"] = f"not computed: needs ≥ 2 participants with every condition and ≥ 2 conditions (have {len(complete)}, {k})"
+        entry["note"] = (
+            f"not computed: needs ≥ 2 participants with every condition and ≥ 2 conditions (have {len(complete)}, {k})"
+        )
         return entry
     table = np.array([[np.mean(per[p][c]) for c in data.conditions] for p in complete])
     if k >= 3:
         fr = friedman(table)
-        entry["friedman"] = {"statistic": fr.statistic, "p_value": fr.p_value, "kendall_w": fr.kendall_w}
+        entry["friedman"] = {
+            "statistic": fr.statistic,
+            "p_value": fr.p_value,
+            "kendall_w": fr.kendall_w,
+        }
     entry["pairs"] = [
-        {"a": pr.a, "b": pr.b, "statistic": pr.statistic, "p_value": pr.p_value, "p_adjusted": pr.p_adjusted, "significant": pr.significant}
+        {
+            "a": pr.a,
+            "b": pr.b,
+            "statistic": pr.statistic,
+            "p_value": pr.p_value,
+            "p_adjusted": pr.p_adjusted,
+            "significant": pr.significant,
+        }
         for pr in pairwise_wilcoxon(table, list(data.conditions))
     ]
     return entry
@@ -374,8 +467,18 @@ def analyse(data: TlxData) -> dict:
         for name, values in measures.items():
             m = {"conditions": {}}
             for c in data.conditions:
-                v = np.array([x for r, x in zip(data.responses, values, strict=True) if r.condition == c and (scope == ALL_TASKS or r.task == scope)])
-                m["conditions"][c] = {"mean": float(v.mean()) if v.size else None, "sd": float(v.std(ddof=1)) if v.size > 1 else None, "n": int(v.size)}
+                v = np.array(
+                    [
+                        x
+                        for r, x in zip(data.responses, values, strict=True)
+                        if r.condition == c and (scope == ALL_TASKS or r.task == scope)
+                    ]
+                )
+                m["conditions"][c] = {
+                    "mean": float(v.mean()) if v.size else None,
+                    "sd": float(v.std(ddof=1)) if v.size > 1 else None,
+                    "n": int(v.size),
+                }
             m["statistics"] = _statistics(data, values, scope)
             entry["measures"][name] = m
         summary["scopes"][scope] = entry
@@ -393,7 +496,9 @@ def _best(means: dict[str, float | None]) -> set[str]:
 def _cell(stat: dict, digits: int) -> str:
     if stat["mean"] is None:
         return "–"
-    return f"{stat['mean']:.{digits}f}" + (f" ± {stat['sd']:.{digits}f}" if stat["sd"] is not None else "")
+    return f"{stat['mean']:.{digits}f}" + (
+        f" ± {stat['sd']:.{digits}f}" if stat["sd"] is not None else ""
+    )
 
 
 def table_markdown(summary: dict, scope: str, digits: int | None = None) -> str:
@@ -403,7 +508,10 @@ def table_markdown(summary: dict, scope: str, digits: int | None = None) -> str:
     lines = ["| measure | " + " | ".join(conditions) + " |", "|---" * (len(conditions) + 1) + "|"]
     for name, m in summary["scopes"][scope]["measures"].items():
         best = _best({c: s["mean"] for c, s in m["conditions"].items()})
-        cells = [(f"**{_cell(s, digits)}**" if c in best else _cell(s, digits)) for c, s in m["conditions"].items()]
+        cells = [
+            (f"**{_cell(s, digits)}**" if c in best else _cell(s, digits))
+            for c, s in m["conditions"].items()
+        ]
         lines.append(f"| {LABELS.get(name) or SCORE_LABELS[name]} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -412,14 +520,24 @@ def table_latex(summary: dict, scope: str, digits: int | None = None) -> str:
     """The same table as a LaTeX tabular (booktabs), best in \\mathbf."""
     digits = digits if digits is not None else (2 if summary["scale_max"] <= 10 else 1)
     conditions = summary["conditions"]
-    out = [r"\begin{tabular}{l" + "c" * len(conditions) + "}", r"\toprule", "Metric & " + " & ".join(conditions) + r" \\", r"\midrule"]
+    out = [
+        r"\begin{tabular}{l" + "c" * len(conditions) + "}",
+        r"\toprule",
+        "Metric & " + " & ".join(conditions) + r" \\",
+        r"\midrule",
+    ]
     for name, m in summary["scopes"][scope]["measures"].items():
         if name == "raw_tlx":
             out.append(r"\midrule")
         best = _best({c: s["mean"] for c, s in m["conditions"].items()})
         cells = []
         for c, s in m["conditions"].items():
-            text = "–" if s["mean"] is None else f"{s['mean']:.{digits}f}" + (rf" \pm {s['sd']:.{digits}f}" if s["sd"] is not None else "")
+            text = (
+                "–"
+                if s["mean"] is None
+                else f"{s['mean']:.{digits}f}"
+                + (rf" \pm {s['sd']:.{digits}f}" if s["sd"] is not None else "")
+            )
             cells.append(f"$\\mathbf{{{text}}}$" if c in best else f"${text}$")
         out.append(f"{LABELS.get(name) or SCORE_LABELS[name]} & " + " & ".join(cells) + r" \\")
     out += [r"\bottomrule", r"\end{tabular}"]
@@ -427,17 +545,37 @@ def table_latex(summary: dict, scope: str, digits: int | None = None) -> str:
 
 
 def statistics_markdown(summary: dict, scope: str) -> str:
-    lines = ["| measure | n | Friedman χ² | p | Kendall's W | significant pairs (Wilcoxon, Bonferroni) |", "|---|---|---|---|---|---|"]
+    lines = [
+        "| measure | n | Friedman χ² | p | Kendall's W | significant pairs (Wilcoxon, Bonferroni) |",
+        "|---|---|---|---|---|---|",
+    ]
     for name, m in summary["scopes"][scope]["measures"].items():
         st, label = m["statistics"], LABELS.get(name) or SCORE_LABELS[name]
         if "note" in st:
             lines.append(f"| {label} | {st['n']} | – | – | – | {st['note']} |")
             continue
         fr = st.get("friedman")
-        pairs = ", ".join(f"{p['a']}–{p['b']} (p={p['p_adjusted']:.3f})" for p in st["pairs"] if p["significant"]) or "none"
-        f_cells = f"{fr['statistic']:.2f} | {fr['p_value']:.4f} | {fr['kendall_w']:.2f}" if fr else "– | – | –"
+        pairs = (
+            ", ".join(
+                f"{p['a']}–{p['b']} (p={p['p_adjusted']:.3f})"
+                for p in st["pairs"]
+                if p["significant"]
+            )
+            or "none"
+        )
+        f_cells = (
+            f"{fr['statistic']:.2f} | {fr['p_value']:.4f} | {fr['kendall_w']:.2f}"
+            if fr
+            else "– | – | –"
+        )
         lines.append(f"| {label} | {st['n']} | {f_cells} | {pairs} |")
-    excluded = sorted({p for m in summary["scopes"][scope]["measures"].values() for p in m["statistics"].get("excluded_participants", [])})
+    excluded = sorted(
+        {
+            p
+            for m in summary["scopes"][scope]["measures"].values()
+            for p in m["statistics"].get("excluded_participants", [])
+        }
+    )
     if excluded:
         lines.append("")
         lines.append(f"Left out of the tests (a condition missing): {', '.join(excluded)}.")
@@ -455,8 +593,23 @@ def report_markdown(summary: dict, source: str) -> str:
         + ("; weighted TLX from the 15 pairwise comparisons." if summary["weighted"] else "."),
     ]
     for scope in summary["scopes"]:
-        title = "All tasks" if scope == ALL_TASKS else (f"Task {scope}" if scope != ALL_TASKS else scope)
-        lines += ["", f"## {title}", "", table_markdown(summary, scope), "", "Statistics (per participant" + (", mean over tasks" if scope == ALL_TASKS else "") + "):", "", statistics_markdown(summary, scope)]
+        title = (
+            "All tasks"
+            if scope == ALL_TASKS
+            else (f"Task {scope}" if scope != ALL_TASKS else scope)
+        )
+        lines += [
+            "",
+            f"## {title}",
+            "",
+            table_markdown(summary, scope),
+            "",
+            "Statistics (per participant"
+            + (", mean over tasks" if scope == ALL_TASKS else "")
+            + "):",
+            "",
+            statistics_markdown(summary, scope),
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -487,7 +640,9 @@ def radar_figure(summary: dict, out_stem: str | Path, width_in: float = 3.5) -> 
     closed = np.concatenate([angles, angles[:1]])
     scale = summary["scale_max"]
     with paper_style():
-        fig = plt.figure(figsize=(width_in, 0.5 + rows * width_in / cols * 0.92), layout="constrained")
+        fig = plt.figure(
+            figsize=(width_in, 0.5 + rows * width_in / cols * 0.92), layout="constrained"
+        )
         handles = []
         for i, scope in enumerate(scopes):
             ax = fig.add_subplot(rows, cols, i + 1, projection="polar")
@@ -502,7 +657,9 @@ def radar_figure(summary: dict, out_stem: str | Path, width_in: float = 3.5) -> 
                 ax.fill(closed, values, color=colour, alpha=0.12)
                 if i == 0:
                     handles.append(line)
-            ax.set_theta_offset(np.pi / 2)  # mental at the top, performance at the bottom: labels clear of each other
+            ax.set_theta_offset(
+                np.pi / 2
+            )  # mental at the top, performance at the bottom: labels clear of each other
             ax.set_theta_direction(-1)
             ax.set_xticks(angles, [RADAR_LABELS[d] for d in DIMENSIONS])
             ax.set_ylim(0, scale)
@@ -516,9 +673,22 @@ def radar_figure(summary: dict, out_stem: str | Path, width_in: float = 3.5) -> 
         if cols == 2 and len(scopes) % 2:  # the empty cell holds the legend
             spare = fig.add_subplot(rows, cols, len(scopes) + 1)
             spare.axis("off")
-            spare.legend(handles, labels, loc="center", frameon=False, title=f"0-{scale:g}, lower = less workload", title_fontsize=6)
+            spare.legend(
+                handles,
+                labels,
+                loc="center",
+                frameon=False,
+                title=f"0-{scale:g}, lower = less workload",
+                title_fontsize=6,
+            )
         else:
-            fig.legend(handles, labels, loc="outside lower center", ncol=min(4, len(handles)), frameon=False)
+            fig.legend(
+                handles,
+                labels,
+                loc="outside lower center",
+                ncol=min(4, len(handles)),
+                frameon=False,
+            )
         paths = save_figure(fig, out_stem)
         plt.close(fig)
     return paths
@@ -531,7 +701,13 @@ def _write_atomic(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def run(responses: str | Path, out: str | Path, weights: str | Path | None = None, scale: float = 100.0, performance_reversed: bool = False) -> dict:
+def run(
+    responses: str | Path,
+    out: str | Path,
+    weights: str | Path | None = None,
+    scale: float = 100.0,
+    performance_reversed: bool = False,
+) -> dict:
     """Read, validate, analyse; write report.md, summary.json, table.tex and the radar charts into ``out``."""
     data = read_responses(responses, scale=scale, performance_reversed=performance_reversed)
     if weights is not None:
@@ -551,19 +727,43 @@ def cmd_tlx(args: argparse.Namespace) -> int:
     out = args.out or str(Path(args.responses).with_suffix("")) + "_tlx"
     summary = run(args.responses, out, args.weights, args.scale, args.performance_reversed)
     scope = next(iter(summary["scopes"]))
-    print(f"NASA-TLX, {'all tasks' if scope == ALL_TASKS else 'task ' + scope}: mean ± SD (best in bold)\n")
+    print(
+        f"NASA-TLX, {'all tasks' if scope == ALL_TASKS else 'task ' + scope}: mean ± SD (best in bold)\n"
+    )
     print(table_markdown(summary, scope))
     print()
     print(statistics_markdown(summary, scope))
-    print(f"\nwrote {out}/tlx_report.md (per task too), tlx_summary.json, tlx_table.tex, " + ", ".join(Path(p).name for p in summary["figures"]))
+    print(
+        f"\nwrote {out}/tlx_report.md (per task too), tlx_summary.json, tlx_table.tex, "
+        + ", ".join(Path(p).name for p in summary["figures"])
+    )
     return 0
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("tlx", help="analyse a NASA-TLX questionnaire file (real user studies)", description=__doc__.split("\n\n")[0])
-    p.add_argument("responses", help="CSV: participant, condition, [task], mental, physical, temporal, performance, effort, frustration")
-    p.add_argument("--weights", help="CSV of the 15 pairwise comparisons (tallies or choices) per participant [and condition/task]")
-    p.add_argument("--scale", type=float, default=100.0, help="maximum of each subscale (default 100; the paper's 0-10: 10)")
-    p.add_argument("--performance-reversed", action="store_true", help="the form's performance item runs failure (0) to perfect (max)")
+    p = sub.add_parser(
+        "tlx",
+        help="analyse a NASA-TLX questionnaire file (real user studies)",
+        description=__doc__.split("\n\n")[0],
+    )
+    p.add_argument(
+        "responses",
+        help="CSV: participant, condition, [task], mental, physical, temporal, performance, effort, frustration",
+    )
+    p.add_argument(
+        "--weights",
+        help="CSV of the 15 pairwise comparisons (tallies or choices) per participant [and condition/task]",
+    )
+    p.add_argument(
+        "--scale",
+        type=float,
+        default=100.0,
+        help="maximum of each subscale (default 100; the paper's 0-10: 10)",
+    )
+    p.add_argument(
+        "--performance-reversed",
+        action="store_true",
+        help="the form's performance item runs failure (0) to perfect (max)",
+    )
     p.add_argument("--out", help="output folder (default: RESPONSES without .csv + '_tlx')")
     p.set_defaults(func=cmd_tlx)

@@ -135,7 +135,9 @@ ENTITIES = (
     "signals/contact",
 )
 LIVE_MODES = ("spawn", "web")
-VIEWERS: list[subprocess.Popen] = []  # the viewer processes open_recording started (each leads its process group)
+VIEWERS: list[
+    subprocess.Popen
+] = []  # the viewer processes open_recording started (each leads its process group)
 
 
 # ------------------------------------------------------------------------------------ recordings
@@ -151,9 +153,18 @@ def default_blueprint() -> rrb.Blueprint:
             rrb.Vertical(
                 rrb.TimeSeriesView(name="authority α", origin="/signals/alpha"),
                 rrb.TimeSeriesView(name="haptic force (N)", origin="/signals/haptic_N"),
-                rrb.TimeSeriesView(name="FSR (N) and intent", contents=["/signals/fsr_N/**", "/signals/intent/**"]),
+                rrb.TimeSeriesView(
+                    name="FSR (N) and intent", contents=["/signals/fsr_N/**", "/signals/intent/**"]
+                ),
                 rrb.TimeSeriesView(name="safety", origin="/signals/safety"),
-                rrb.TimeSeriesView(name="magnetic force (mN), goal, contact", contents=["/signals/magnetic/**", "/signals/goal_distance_mm", "/signals/contact"]),
+                rrb.TimeSeriesView(
+                    name="magnetic force (mN), goal, contact",
+                    contents=[
+                        "/signals/magnetic/**",
+                        "/signals/goal_distance_mm",
+                        "/signals/contact",
+                    ],
+                ),
                 rrb.BarChartView(name="α chunk", origin="/signals/alpha_chunk"),
             ),
             column_shares=[3, 2, 2],
@@ -187,7 +198,13 @@ def telemetry_off() -> None:
     if _TELEMETRY_OFF:
         return
     os.environ.setdefault("TELEMETRY_ENABLED", "false")
-    result = subprocess.run([rerun_executable(), "analytics", "disable"], check=False, capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        [rerun_executable(), "analytics", "disable"],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     if result.returncode != 0:
         raise RuntimeError(f"'rerun analytics disable' failed: {result.stderr.strip()}")
     log.info("rerun viewer analytics disabled (rerun analytics disable)")
@@ -204,13 +221,17 @@ def _wait_for_port(port: int, process: subprocess.Popen, timeout_s: float = 20.0
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if process.poll() is not None:
-            raise RuntimeError(f"the rerun viewer exited with code {process.returncode} before it listened on port {port}")
+            raise RuntimeError(
+                f"the rerun viewer exited with code {process.returncode} before it listened on port {port}"
+            )
         try:
             with socket.create_connection(("127.0.0.1", port), timeout=0.2):
                 return
         except OSError:
             time.sleep(0.1)
-    raise RuntimeError(f"the rerun viewer did not listen on 127.0.0.1:{port} within {timeout_s:.0f} s")
+    raise RuntimeError(
+        f"the rerun viewer did not listen on 127.0.0.1:{port} within {timeout_s:.0f} s"
+    )
 
 
 def start_viewer(live: str, port: int | None = None, web_port: int | None = None) -> str:
@@ -228,12 +249,17 @@ def start_viewer(live: str, port: int | None = None, web_port: int | None = None
         web_port = web_port or _free_port()
         command += ["--serve-web", "--web-viewer-port", str(web_port)]
     # Its own session: the viewer outlives this process (close it when done watching).
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    process = subprocess.Popen(
+        command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
     VIEWERS.append(process)
     _wait_for_port(port, process)
     url = f"rerun+http://127.0.0.1:{port}/proxy"
     if live == "web":
-        print(f"rerun web viewer: http://127.0.0.1:{web_port}/?url=rerun%2Bhttp://127.0.0.1:{port}/proxy", flush=True)
+        print(
+            f"rerun web viewer: http://127.0.0.1:{web_port}/?url=rerun%2Bhttp://127.0.0.1:{port}/proxy",
+            flush=True,
+        )
     log.info("rerun viewer (%s) pid %d on %s", live, process.pid, url)
     return url
 
@@ -259,7 +285,9 @@ def open_recording(
     e.g. one viewer for all the trials of a study).
     """
     if path is None and live is None and connect is None:
-        raise ValueError("give a recording file (path=...rrd), a live viewer (live='spawn' or 'web', or connect=URL), or both")
+        raise ValueError(
+            "give a recording file (path=...rrd), a live viewer (live='spawn' or 'web', or connect=URL), or both"
+        )
     if live is not None and live not in LIVE_MODES:
         raise ValueError(f"live must be one of {LIVE_MODES}, got {live!r}")
     if path is not None and Path(path).suffix != ".rrd":
@@ -307,7 +335,13 @@ class TwinLogger:
     at the end (and before disconnecting the recording).
     """
 
-    def __init__(self, recording: rr.RecordingStream, field_grid: int = FIELD_GRID, field_spacing_mm: float = FIELD_SPACING_MM, flush_every: int = FLUSH_EVERY):
+    def __init__(
+        self,
+        recording: rr.RecordingStream,
+        field_grid: int = FIELD_GRID,
+        field_spacing_mm: float = FIELD_SPACING_MM,
+        flush_every: int = FLUSH_EVERY,
+    ):
         if field_grid < 0:
             raise ValueError(f"field_grid must be ≥ 0, got {field_grid}")
         if flush_every < 1:
@@ -329,10 +363,17 @@ class TwinLogger:
         """The phantom walls and oil, the robot's and tips' shapes, the costmap image (static)."""
         rec, cfg = self.rec, twin.config
         if self._scene_of is not twin.phantom:
-            walls = twin.phantom.wall_mesh(height_mm=cfg.channel.depth_mm, bottom_mm=cfg.floor_top_mm)
+            walls = twin.phantom.wall_mesh(
+                height_mm=cfg.channel.depth_mm, bottom_mm=cfg.floor_top_mm
+            )
             rec.log(
                 "world/phantom/walls",
-                rr.Mesh3D(vertex_positions=walls.vertices, triangle_indices=walls.faces, vertex_normals=walls.vertex_normals, albedo_factor=COLOURS["walls"]),
+                rr.Mesh3D(
+                    vertex_positions=walls.vertices,
+                    triangle_indices=walls.faces,
+                    vertex_normals=walls.vertex_normals,
+                    albedo_factor=COLOURS["walls"],
+                ),
                 static=True,
             )
             import trimesh
@@ -340,9 +381,19 @@ class TwinLogger:
 
             lumen = twin.phantom.lumen
             parts = list(lumen.geoms) if hasattr(lumen, "geoms") else [lumen]
-            oil = trimesh.util.concatenate([trimesh.creation.extrude_polygon(orient(p, 1.0), 0.02) for p in parts])
+            oil = trimesh.util.concatenate(
+                [trimesh.creation.extrude_polygon(orient(p, 1.0), 0.02) for p in parts]
+            )
             oil.apply_translation([0.0, 0.0, cfg.floor_top_mm])
-            rec.log("world/phantom/oil", rr.Mesh3D(vertex_positions=oil.vertices, triangle_indices=oil.faces, albedo_factor=COLOURS["oil"]), static=True)
+            rec.log(
+                "world/phantom/oil",
+                rr.Mesh3D(
+                    vertex_positions=oil.vertices,
+                    triangle_indices=oil.faces,
+                    albedo_factor=COLOURS["oil"],
+                ),
+                static=True,
+            )
             robot = cfg.robot
             rec.log(
                 "world/robot/body",
@@ -360,7 +411,8 @@ class TwinLogger:
                 "world/robot/magnets",
                 rr.Cylinders3D(
                     lengths=[robot.magnet.length_mm] * 2,
-                    radii=[0.5 * robot.magnet.diameter_mm + 0.01] * 2,  # just outside the body, to be seen
+                    radii=[0.5 * robot.magnet.diameter_mm + 0.01]
+                    * 2,  # just outside the body, to be seen
                     centers=[[-off, 0.0, 0.0], [off, 0.0, 0.0]],
                     rotation_axis_angles=[_Z_TO_X, _Z_TO_X],
                     colors=[COLOURS["magnet"], (200, 30, 30)],
@@ -373,12 +425,21 @@ class TwinLogger:
             for arm, d in zip(ARMS, directions, strict=True):
                 rec.log(
                     f"world/tips/{arm}/magnet",
-                    rr.Cylinders3D(lengths=[cfg.tip_magnet.length_mm], radii=[0.5 * cfg.tip_magnet.diameter_mm], centers=[[0.0, 0.0, 0.0]], colors=[COLOURS[arm]]),
+                    rr.Cylinders3D(
+                        lengths=[cfg.tip_magnet.length_mm],
+                        radii=[0.5 * cfg.tip_magnet.diameter_mm],
+                        centers=[[0.0, 0.0, 0.0]],
+                        colors=[COLOURS[arm]],
+                    ),
                     static=True,
                 )
                 rec.log(
                     f"world/tips/{arm}/shaft",
-                    rr.LineStrips3D([[top, top - cfg.manipulator.shaft_length_mm * d]], radii=[0.5 * cfg.manipulator.shaft_diameter_mm], colors=[COLOURS[arm]]),
+                    rr.LineStrips3D(
+                        [[top, top - cfg.manipulator.shaft_length_mm * d]],
+                        radii=[0.5 * cfg.manipulator.shaft_diameter_mm],
+                        colors=[COLOURS[arm]],
+                    ),
                     static=True,
                 )
             self._scene_of = twin.phantom
@@ -396,14 +457,25 @@ class TwinLogger:
         rec = self.rec
         if path is not None and path is not self._path_logged:
             z = np.zeros((len(path.points_mm), 1))
-            rec.log("world/plan/centerline", rr.LineStrips3D([np.hstack([path.points_mm, z])], radii=[0.05], colors=[COLOURS["plan"]]))
+            rec.log(
+                "world/plan/centerline",
+                rr.LineStrips3D(
+                    [np.hstack([path.points_mm, z])], radii=[0.05], colors=[COLOURS["plan"]]
+                ),
+            )
             if self._costmap is not None:
                 px = self._costmap.calibration.to_px(path.points_mm) / self._costmap_stride
                 rec.log("costmap/path", rr.LineStrips2D([px], colors=[(255, 255, 255)]))
             self._path_logged = path
         if plan is not None and plan is not self._plan_logged:
-            rec.log("world/plan/left_tip_path", rr.LineStrips3D([plan.left_tips], radii=[0.04], colors=[COLOURS["left"]]))
-            rec.log("world/plan/right_tip_path", rr.LineStrips3D([plan.right_tips], radii=[0.04], colors=[COLOURS["right"]]))
+            rec.log(
+                "world/plan/left_tip_path",
+                rr.LineStrips3D([plan.left_tips], radii=[0.04], colors=[COLOURS["left"]]),
+            )
+            rec.log(
+                "world/plan/right_tip_path",
+                rr.LineStrips3D([plan.right_tips], radii=[0.04], colors=[COLOURS["right"]]),
+            )
             self._plan_logged = plan
 
     def log_step(
@@ -436,23 +508,56 @@ class TwinLogger:
         x, y, yaw = twin.robot_pose()
         z = twin.robot_height_mm()
         centre = np.array([x, y, z])
-        add("world/robot", rr.Transform3D, t, translation=centre, quaternion=[0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw)])
+        add(
+            "world/robot",
+            rr.Transform3D,
+            t,
+            translation=centre,
+            quaternion=[0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw)],
+        )
         tips = twin.tips_mm()
         for arm, tip in zip(ARMS, tips, strict=True):
             add(f"world/tips/{arm}", rr.Transform3D, t, translation=tip)
         if self._costmap is not None:
             px = self._costmap.calibration.to_px(np.array([[x, y]])) / self._costmap_stride
-            add("costmap/robot", rr.Points2D, t, style={"radii": [3.0], "colors": [(255, 60, 60)]}, positions=px)
+            add(
+                "costmap/robot",
+                rr.Points2D,
+                t,
+                style={"radii": [3.0], "colors": [(255, 60, 60)]},
+                positions=px,
+            )
 
         wrench = twin.magnetic_wrench()
         arrow = {"radii": [0.04]}
-        add("world/magnetic/force", rr.Arrows3D, t, style={**arrow, "colors": [COLOURS["force"]]}, vectors=FORCE_MM_PER_MN * 1e-3 * wrench.force_uN, origins=centre)
-        add("world/magnetic/torque", rr.Arrows3D, t, style={**arrow, "colors": [COLOURS["torque"]]}, vectors=TORQUE_MM_PER_MN_MM * 1e-3 * wrench.torque_uNmm, origins=centre)
+        add(
+            "world/magnetic/force",
+            rr.Arrows3D,
+            t,
+            style={**arrow, "colors": [COLOURS["force"]]},
+            vectors=FORCE_MM_PER_MN * 1e-3 * wrench.force_uN,
+            origins=centre,
+        )
+        add(
+            "world/magnetic/torque",
+            rr.Arrows3D,
+            t,
+            style={**arrow, "colors": [COLOURS["torque"]]},
+            vectors=TORQUE_MM_PER_MN_MM * 1e-3 * wrench.torque_uNmm,
+            origins=centre,
+        )
         add("signals/magnetic/lateral_mN", rr.Scalars, t, scalars=wrench.lateral_force_uN * 1e-3)
         add("signals/magnetic/vertical_mN", rr.Scalars, t, scalars=wrench.vertical_force_uN * 1e-3)
         if self.field_grid:
             points, field_mT = self.field_samples(twin, centre)
-            add("world/magnetic/field", rr.Arrows3D, t, style={"radii": [0.015], "colors": [COLOURS["field"]]}, vectors=FIELD_MM_PER_MT * field_mT, origins=points)
+            add(
+                "world/magnetic/field",
+                rr.Arrows3D,
+                t,
+                style={"radii": [0.015], "colors": [COLOURS["field"]]},
+                vectors=FIELD_MM_PER_MT * field_mT,
+                origins=points,
+            )
 
         if alpha is not None:
             for arm, v in zip(ARMS, np.asarray(alpha, dtype=float).reshape(2), strict=True):
@@ -462,7 +567,14 @@ class TwinLogger:
             vectors = np.zeros((2, 3))
             vectors[:, : min(3, h.shape[1])] = h[:, :3]
             for k, arm in enumerate(ARMS):
-                add(f"world/haptics/{arm}", rr.Arrows3D, t, style={"radii": [0.05], "colors": [COLOURS[arm]]}, vectors=HAPTIC_MM_PER_N * vectors[k], origins=tips[k])
+                add(
+                    f"world/haptics/{arm}",
+                    rr.Arrows3D,
+                    t,
+                    style={"radii": [0.05], "colors": [COLOURS[arm]]},
+                    vectors=HAPTIC_MM_PER_N * vectors[k],
+                    origins=tips[k],
+                )
                 add(f"signals/haptic_N/{arm}", rr.Scalars, t, scalars=np.linalg.norm(h[k]))
         for name, values in (("fsr_N", fsr_N), ("intent", intent)):
             if values is not None:
@@ -482,12 +594,17 @@ class TwinLogger:
                 for arm, row in zip(ARMS, c, strict=True):
                     self.rec.log(f"signals/alpha_chunk/{arm}", rr.BarChart(row, color=COLOURS[arm]))
         if frame is not None:
-            self.rec.log("microscope/rgb", rr.Image(np.ascontiguousarray(frame)).compress(jpeg_quality=FRAME_JPEG_QUALITY))
+            self.rec.log(
+                "microscope/rgb",
+                rr.Image(np.ascontiguousarray(frame)).compress(jpeg_quality=FRAME_JPEG_QUALITY),
+            )
         self._steps += 1
         if self._steps % self.flush_every == 0:
             self.flush()
 
-    def _add(self, path: str, archetype, time_s: float, style: dict | None = None, **fields) -> None:
+    def _add(
+        self, path: str, archetype, time_s: float, style: dict | None = None, **fields
+    ) -> None:
         """Buffer one row of ``archetype`` for ``path`` (non-finite scalars are skipped: no point)."""
         if archetype is rr.Scalars and not math.isfinite(float(fields["scalars"])):
             return
@@ -499,7 +616,11 @@ class TwinLogger:
         _, times, values = buffer
         times.append(time_s)
         for name, value in fields.items():
-            values[name].append(np.atleast_1d(np.asarray(value, dtype=float)) if archetype is rr.Scalars else np.atleast_2d(np.asarray(value, dtype=float)))
+            values[name].append(
+                np.atleast_1d(np.asarray(value, dtype=float))
+                if archetype is rr.Scalars
+                else np.atleast_2d(np.asarray(value, dtype=float))
+            )
 
     def flush(self) -> None:
         """Send the buffered per-step rows as columns (one ``send_columns`` per entity)."""
@@ -510,7 +631,9 @@ class TwinLogger:
             counts = [len(v) for v in next(iter(values.values()))]
             if any(c != 1 for c in counts):
                 columns = columns.partition(counts)
-            self.rec.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(times))], columns=columns)
+            self.rec.send_columns(
+                path, indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(times))], columns=columns
+            )
             times.clear()
             for v in values.values():
                 v.clear()
@@ -520,9 +643,14 @@ class TwinLogger:
         n, s = self.field_grid, self.field_spacing_mm
         offsets = (np.arange(n) - 0.5 * (n - 1)) * s
         gx, gy = np.meshgrid(offsets, offsets)
-        points = np.stack([centre_mm[0] + gx.ravel(), centre_mm[1] + gy.ravel(), np.full(n * n, centre_mm[2])], axis=1)
+        points = np.stack(
+            [centre_mm[0] + gx.ravel(), centre_mm[1] + gy.ravel(), np.full(n * n, centre_mm[2])],
+            axis=1,
+        )
         # Tip magnet centres and magnetisation axes (each site's z axis), as the twin's wrench uses them.
         tip_pos = twin.data.site_xpos[twin.tip_sites] * units.M_PER_MM
         tip_axis = twin.data.site_xmat[twin.tip_sites].reshape(-1, 3, 3)[:, :, 2]
-        b_T = magnetics.tip_field(tip_pos, tip_axis, points * units.M_PER_MM, twin.config.tip_magnet)
+        b_T = magnetics.tip_field(
+            tip_pos, tip_axis, points * units.M_PER_MM, twin.config.tip_magnet
+        )
         return points, b_T * 1e3

@@ -53,7 +53,14 @@ log = logging.getLogger(__name__)
 PROTOCOL = "bicast-twin-stream"
 VERSION = 1
 DEFAULT_HOST = "127.0.0.1"
-UNITS = {"t": "s", "robot_pose": ["mm", "mm", "rad"], "robot_z_mm": "mm", "tips_mm": "mm", "alpha": "1", "goal_distance_mm": "mm"}
+UNITS = {
+    "t": "s",
+    "robot_pose": ["mm", "mm", "rad"],
+    "robot_z_mm": "mm",
+    "tips_mm": "mm",
+    "alpha": "1",
+    "goal_distance_mm": "mm",
+}
 FRAME = "microscope: x right, y up, z up; z = 0 at the robot axis against the lid; lengths mm"
 
 
@@ -78,7 +85,9 @@ def state_message(twin, episode: str, seq: int, info: dict | None = None, alpha=
     if info is not None:
         message["contact"] = bool(info.get("contact", False))
         goal = info.get("goal_distance_mm")
-        message["goal_distance_mm"] = None if goal is None or not math.isfinite(goal) else round(float(goal), 4)
+        message["goal_distance_mm"] = (
+            None if goal is None or not math.isfinite(goal) else round(float(goal), 4)
+        )
     return message
 
 
@@ -121,11 +130,15 @@ class TwinStream:
     because of one.
     """
 
-    def __init__(self, host: str = DEFAULT_HOST, port: int = 0, queue_size: int = 256, max_clients: int = 16):
+    def __init__(
+        self, host: str = DEFAULT_HOST, port: int = 0, queue_size: int = 256, max_clients: int = 16
+    ):
         if not 0 <= int(port) <= 65535:
             raise ValueError(f"port must be in [0, 65535], got {port}")
         if queue_size < 1 or max_clients < 1:
-            raise ValueError(f"queue_size and max_clients must be ≥ 1, got {queue_size}, {max_clients}")
+            raise ValueError(
+                f"queue_size and max_clients must be ≥ 1, got {queue_size}, {max_clients}"
+            )
         self.host, self.port = host, int(port)
         self.queue_size, self.max_clients = int(queue_size), int(max_clients)
         self._clients: dict[socket.socket, _Client] = {}
@@ -149,7 +162,9 @@ class TwinStream:
             server.bind((self.host, self.port))
         except OSError as exc:
             server.close()
-            raise OSError(f"twin stream: cannot listen on {self.host}:{self.port}: {exc.strerror or exc}") from exc
+            raise OSError(
+                f"twin stream: cannot listen on {self.host}:{self.port}: {exc.strerror or exc}"
+            ) from exc
         server.listen(self.max_clients)
         server.setblocking(False)
         self._server = server
@@ -197,7 +212,10 @@ class TwinStream:
     def client_stats(self) -> list[dict]:
         """Per connected client: address, lines sent, lines dropped, lines queued."""
         with self._lock:
-            return [{"address": c.address, "sent": c.sent, "dropped": c.dropped, "queued": len(c.queue)} for c in self._clients.values()]
+            return [
+                {"address": c.address, "sent": c.sent, "dropped": c.dropped, "queued": len(c.queue)}
+                for c in self._clients.values()
+            ]
 
     # -------------------------------------------------------------------------- producing
     def publish(self, message: dict) -> None:
@@ -259,7 +277,18 @@ class TwinStream:
         sock.setblocking(False)
         sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         client = _Client(sock, address, deque(maxlen=self.queue_size))
-        client.queue.append(encode({"type": "hello", "protocol": PROTOCOL, "version": VERSION, "units": UNITS, "frame": FRAME, "queue_size": self.queue_size}))
+        client.queue.append(
+            encode(
+                {
+                    "type": "hello",
+                    "protocol": PROTOCOL,
+                    "version": VERSION,
+                    "units": UNITS,
+                    "frame": FRAME,
+                    "queue_size": self.queue_size,
+                }
+            )
+        )
         with self._lock:
             self._clients[sock] = client
         self._selector.register(sock, selectors.EVENT_READ, client)
@@ -286,7 +315,13 @@ class TwinStream:
         except (KeyError, ValueError, OSError):
             pass
         client.sock.close()
-        log.info("twin stream: client %s %s (%d lines sent, %d dropped)", client.address, why, client.sent, client.dropped)
+        log.info(
+            "twin stream: client %s %s (%d lines sent, %d dropped)",
+            client.address,
+            why,
+            client.sent,
+            client.dropped,
+        )
 
     def _flush_all(self) -> None:
         with self._lock:

@@ -67,7 +67,11 @@ class TrialObservers:
             logger = TwinLogger(rec, field_grid=self.field_grid)
             observers.append(TrialRecorder(logger))
         if self.stream_queue is not None:
-            meta = {"condition": spec.condition, "task": spec.task, "participant": int(spec.participant)}
+            meta = {
+                "condition": spec.condition,
+                "task": spec.task,
+                "participant": int(spec.participant),
+            }
             observers.append(TrialStreamer(_QueueSender(self.stream_queue), spec.key, meta))
         try:
             yield observers
@@ -89,7 +93,12 @@ def merge_recordings(paths: list[Path], out: Path) -> None:
     """``rerun rrd merge`` of ``paths`` into ``out`` (written under a temporary name, then renamed)."""
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.partial.rrd")
-    result = subprocess.run([rerun_executable(), "rrd", "merge", "-o", str(tmp), *map(str, paths)], check=False, capture_output=True, text=True)
+    result = subprocess.run(
+        [rerun_executable(), "rrd", "merge", "-o", str(tmp), *map(str, paths)],
+        check=False,
+        capture_output=True,
+        text=True,
+    )
     if result.returncode != 0:
         tmp.unlink(missing_ok=True)
         raise RuntimeError(f"rerun rrd merge failed: {result.stderr.strip()[-2000:]}")
@@ -97,7 +106,14 @@ def merge_recordings(paths: list[Path], out: Path) -> None:
 
 
 @contextmanager
-def study_observers(out_dir, keys: list[str], rerun_file=None, stream_port: int | None = None, stream_host: str = DEFAULT_HOST, live: str | None = None):
+def study_observers(
+    out_dir,
+    keys: list[str],
+    rerun_file=None,
+    stream_port: int | None = None,
+    stream_host: str = DEFAULT_HOST,
+    live: str | None = None,
+):
     """The ``observe`` factory for ``run_study`` (None when no option is given), serving the
     stream while the study runs, sending every trial to one live viewer (``live`` "spawn"/"web"),
     and merging the recordings of ``keys`` into ``rerun_file`` after."""
@@ -117,7 +133,10 @@ def study_observers(out_dir, keys: list[str], rerun_file=None, stream_port: int 
             import multiprocessing
 
             stream = TwinStream(stream_host, stream_port).start()
-            print(f"twin stream: tcp://{stream.host}:{stream.port} (line-delimited JSON; e.g. nc {stream.host} {stream.port})", flush=True)
+            print(
+                f"twin stream: tcp://{stream.host}:{stream.port} (line-delimited JSON; e.g. nc {stream.host} {stream.port})",
+                flush=True,
+            )
             manager = multiprocessing.get_context("spawn").Manager()
             q = manager.Queue(maxsize=STREAM_QUEUE_SIZE)
 
@@ -147,7 +166,13 @@ def study_observers(out_dir, keys: list[str], rerun_file=None, stream_port: int 
         present = [rerun_dir / f"{k}.rrd" for k in keys if (rerun_dir / f"{k}.rrd").is_file()]
         missing = len(keys) - len(present)
         if missing:
-            print(f"rerun: {missing} of {len(keys)} trials have no recording (finished by an earlier run without --rerun)", flush=True)
+            print(
+                f"rerun: {missing} of {len(keys)} trials have no recording (finished by an earlier run without --rerun)",
+                flush=True,
+            )
         if present:
             merge_recordings(present, Path(rerun_file))
-            print(f"rerun: {len(present)} trial recordings -> {rerun_file} (open with: rerun {rerun_file})", flush=True)
+            print(
+                f"rerun: {len(present)} trial recordings -> {rerun_file} (open with: rerun {rerun_file})",
+                flush=True,
+            )

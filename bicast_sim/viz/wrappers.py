@@ -74,7 +74,9 @@ class TrialRecorder:
         if not self._scene_done:
             self.logger.log_scene(twin, costmap=loop.pilot.costmap)
             self._scene_done = True
-        self.logger.log_step(twin, time_s=step.info["time_s"], **_step_values(loop, step, iou, policy))
+        self.logger.log_step(
+            twin, time_s=step.info["time_s"], **_step_values(loop, step, iou, policy)
+        )
         if step.terminated or step.truncated:
             self.logger.flush()
 
@@ -95,7 +97,16 @@ class TrialStreamer:
         self.send(state_message(twin, self.episode, self._seq, step.info, alpha=step.alpha))
         self._seq += 1
         if step.terminated or step.truncated:
-            self.send({"type": "episode", "event": "end", "episode": self.episode, "success": bool(step.info["success"]), "collisions": int(step.info["collisions"]), "time_s": float(step.info["time_s"])})
+            self.send(
+                {
+                    "type": "episode",
+                    "event": "end",
+                    "episode": self.episode,
+                    "success": bool(step.info["success"]),
+                    "collisions": int(step.info["collisions"]),
+                    "time_s": float(step.info["time_s"]),
+                }
+            )
 
 
 # ------------------------------------------------------------------------------------ gym wrappers
@@ -126,10 +137,14 @@ class RerunRecorder(gym.Wrapper):
         policy=None,
     ):
         super().__init__(env)
-        self.policy = policy  # an authority policy driving the env; its chunk predictions are logged
+        self.policy = (
+            policy  # an authority policy driving the env; its chunk predictions are logged
+        )
         base = env.unwrapped
         self._twin = _twin_of(base)
-        self.recording = open_recording(path, live, name=name or f"{type(base).__name__} task {_task_of(base).target}")
+        self.recording = open_recording(
+            path, live, name=name or f"{type(base).__name__} task {_task_of(base).target}"
+        )
         self.logger = TwinLogger(self.recording, field_grid=field_grid)
         self._frames_size, self._camera = frames, None
         self._plan = plan
@@ -173,13 +188,25 @@ class RerunRecorder(gym.Wrapper):
         else:
             self.logger.log_scene(self._twin)
             path = plan = None
-        self.logger.log_step(self._twin, time_s=info["time_s"], path=path, plan=plan, goal_distance_mm=info["goal_distance_mm"], contact=info["contact"], frame=self._frame(obs))
+        self.logger.log_step(
+            self._twin,
+            time_s=info["time_s"],
+            path=path,
+            plan=plan,
+            goal_distance_mm=info["goal_distance_mm"],
+            contact=info["contact"],
+            frame=self._frame(obs),
+        )
         return obs, info
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
         base = self.env.unwrapped
-        values = {"goal_distance_mm": info["goal_distance_mm"], "contact": info["contact"], "frame": self._frame(obs)}
+        values = {
+            "goal_distance_mm": info["goal_distance_mm"],
+            "contact": info["contact"],
+            "frame": self._frame(obs),
+        }
         loop = getattr(base, "loop", None)
         if loop is not None:  # SharedControl-v0: the info carries the shared-control terms
             values.update(
@@ -192,7 +219,9 @@ class RerunRecorder(gym.Wrapper):
                 chunks=chunks_of(self.policy),
             )
         self.logger.log_step(self._twin, time_s=info["time_s"], **values)
-        self._episode_end_s = self.logger.time_offset_s + float(info["time_s"]) + 1.0  # a 1 s gap between episodes
+        self._episode_end_s = (
+            self.logger.time_offset_s + float(info["time_s"]) + 1.0
+        )  # a 1 s gap between episodes
         if terminated or truncated:
             self.logger.flush()
         return obs, reward, terminated, truncated, info
@@ -226,7 +255,14 @@ class StreamPublisher(gym.Wrapper):
         self._episode = f"{self.prefix}-{self._episodes}"
         self._episodes += 1
         self._seq = 0
-        self.stream.publish({"type": "episode", "event": "start", "episode": self._episode, "task": _task_of(self.env.unwrapped).target})
+        self.stream.publish(
+            {
+                "type": "episode",
+                "event": "start",
+                "episode": self._episode,
+                "task": _task_of(self.env.unwrapped).target,
+            }
+        )
         self._publish(info, None)
         return obs, info
 
@@ -238,6 +274,14 @@ class StreamPublisher(gym.Wrapper):
         obs, reward, terminated, truncated, info = self.env.step(action)
         self._publish(info, info.get("alpha"))
         if terminated or truncated:
-            self.stream.publish({"type": "episode", "event": "end", "episode": self._episode, "success": bool(info["success"]), "collisions": int(info["collisions"]), "time_s": float(info["time_s"])})
+            self.stream.publish(
+                {
+                    "type": "episode",
+                    "event": "end",
+                    "episode": self._episode,
+                    "success": bool(info["success"]),
+                    "collisions": int(info["collisions"]),
+                    "time_s": float(info["time_s"]),
+                }
+            )
         return obs, reward, terminated, truncated, info
-

@@ -41,13 +41,29 @@ def study_dir(tmp_path_factory):
             alpha = np.stack([0.45 + 0.4 * np.sin(t), 0.45 + 0.4 * np.cos(t)], axis=1)
         contact = np.zeros(len(t), dtype=bool)
         contact[len(t) // 2 : len(t) // 2 + 5] = spec.condition == "manual"
-        np.savez(out / "trials" / f"{spec.key}.npz", time_s=t, robot_pose=np.column_stack([xy, np.zeros(len(t))]), alpha=alpha, contact=contact, wall_distance_mm=np.full(len(t), 0.5))
+        np.savez(
+            out / "trials" / f"{spec.key}.npz",
+            time_s=t,
+            robot_pose=np.column_stack([xy, np.zeros(len(t))]),
+            alpha=alpha,
+            contact=contact,
+            wall_distance_mm=np.full(len(t), 0.5),
+        )
         rows.append(
             {
-                "participant": spec.participant, "condition": spec.condition, "task": "A", "order": spec.order, "seed": spec.seed,
-                "completion_time_s": ct, "path_length_cm": 1.0 + 0.1 * k + rng.normal(0, 0.05), "avg_speed_cm_s": 0.08 + rng.normal(0, 0.005),
-                "collisions": [3, 1, 0][k], "ldlj": -5.0 - k + rng.normal(0, 0.2), "success": True,
-                "corrective_effort_mm_s": 1.0, "override_grip_time_s": 0.0,
+                "participant": spec.participant,
+                "condition": spec.condition,
+                "task": "A",
+                "order": spec.order,
+                "seed": spec.seed,
+                "completion_time_s": ct,
+                "path_length_cm": 1.0 + 0.1 * k + rng.normal(0, 0.05),
+                "avg_speed_cm_s": 0.08 + rng.normal(0, 0.005),
+                "collisions": [3, 1, 0][k],
+                "ldlj": -5.0 - k + rng.normal(0, 0.2),
+                "success": True,
+                "corrective_effort_mm_s": 1.0,
+                "override_grip_time_s": 0.0,
             }
         )
     _add_smoothness(rows)
@@ -66,11 +82,22 @@ def test_every_figure_as_png_and_pdf_at_column_width(study_dir, tmp_path):
     out = tmp_path / "figs"
     written = figures.make_figures(study_dir, out, tlx=EXAMPLE_TLX)
     names = {p.name for p in written}
-    oracle_key = next(s.key for s in study_trials(list(CONDITIONS), ["A"], N, 0) if s.condition == "oracle" and s.participant == 0)
-    for stem in ("metrics_taskA", "trajectories_taskA", f"alpha_{oracle_key}", "tlx_radar"):  # the oracle: the adaptive condition
+    oracle_key = next(
+        s.key
+        for s in study_trials(list(CONDITIONS), ["A"], N, 0)
+        if s.condition == "oracle" and s.participant == 0
+    )
+    for stem in (
+        "metrics_taskA",
+        "trajectories_taskA",
+        f"alpha_{oracle_key}",
+        "tlx_radar",
+    ):  # the oracle: the adaptive condition
         assert {f"{stem}.png", f"{stem}.pdf"} <= names, stem
         with Image.open(out / f"{stem}.png") as im:
-            assert im.width == round(figures.COLUMN_WIDTH_IN * figures.DPI)  # 1050 px: 3.5 in at 300 dpi
+            assert im.width == round(
+                figures.COLUMN_WIDTH_IN * figures.DPI
+            )  # 1050 px: 3.5 in at 300 dpi
             assert 300 < im.height < 1800
             assert np.asarray(im.convert("L")).std() > 10  # something was drawn
         assert pdf_width_in(out / f"{stem}.pdf") == pytest.approx(figures.COLUMN_WIDTH_IN, abs=0.01)
@@ -83,9 +110,13 @@ def test_significant_pairs_are_bracketed_with_their_stars(study_dir, monkeypatch
     pairs = study.significant_pairs("A", "completion_time_s")
     # manual is slower for every participant: Wilcoxon exact p = 2/256, ×3 pairs (Bonferroni) = 0.0234.
     assert {(p["a"], p["b"]) for p in pairs} >= {("manual", "fixed"), ("manual", "oracle")}
-    assert all(p["p_adjusted"] == pytest.approx(3 * 2 / 256) for p in pairs if "manual" in (p["a"], p["b"]))
+    assert all(
+        p["p_adjusted"] == pytest.approx(3 * 2 / 256) for p in pairs if "manual" in (p["a"], p["b"])
+    )
     captured = {}
-    monkeypatch.setattr(figures, "save_figure", lambda fig, stem: captured.setdefault("fig", fig) and [])
+    monkeypatch.setattr(
+        figures, "save_figure", lambda fig, stem: captured.setdefault("fig", fig) and []
+    )
     figures.metrics_figure(study, "A", tmp_path / "m")
     ct_axis = captured["fig"].axes[0]
     assert ct_axis.get_title() == "CT (s)"
@@ -93,12 +124,43 @@ def test_significant_pairs_are_bracketed_with_their_stars(study_dir, monkeypatch
 
 
 def test_the_command_and_its_errors(study_dir, tmp_path, capsys):
-    assert main(["figures", "--from", str(study_dir), "--out", str(tmp_path / "f"), "--only", "alpha", "--trial", "p01_fixed_A"]) == 0
+    assert (
+        main(
+            [
+                "figures",
+                "--from",
+                str(study_dir),
+                "--out",
+                str(tmp_path / "f"),
+                "--only",
+                "alpha",
+                "--trial",
+                "p01_fixed_A",
+            ]
+        )
+        == 0
+    )
     assert "alpha_p01_fixed_A" in capsys.readouterr().out
-    assert sorted(p.name for p in (tmp_path / "f").iterdir()) == ["alpha_p01_fixed_A.pdf", "alpha_p01_fixed_A.png"]
+    assert sorted(p.name for p in (tmp_path / "f").iterdir()) == [
+        "alpha_p01_fixed_A.pdf",
+        "alpha_p01_fixed_A.png",
+    ]
     assert main(["figures", "--from", str(study_dir), "--only", "radar"]) == 2
     assert "unknown figure kind" in capsys.readouterr().err
     assert main(["figures", "--from", str(tmp_path / "nothing")]) == 2
     assert "no trials.csv" in capsys.readouterr().err
-    assert main(["figures", "--from", str(study_dir), "--out", str(tmp_path / "g"), "--trial", "p99_x_A"]) == 2
+    assert (
+        main(
+            [
+                "figures",
+                "--from",
+                str(study_dir),
+                "--out",
+                str(tmp_path / "g"),
+                "--trial",
+                "p99_x_A",
+            ]
+        )
+        == 2
+    )
     assert "unknown trial key" in capsys.readouterr().err

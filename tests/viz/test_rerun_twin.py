@@ -37,7 +37,13 @@ def private_rerun_config(tmp_path, monkeypatch):
 
 
 def verify(path) -> None:
-    result = subprocess.run([rerun_twin.rerun_executable(), "rrd", "verify", str(path)], check=False, capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        [rerun_twin.rerun_executable(), "rrd", "verify", str(path)],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert result.returncode == 0, result.stderr
     assert "verified without error" in result.stderr + result.stdout
 
@@ -60,7 +66,11 @@ def column(path, entity: str, component: str) -> list:
         name = next((n for n in batch.schema.names if n.endswith(":" + component)), None)
         if name is None:  # e.g. the static styling of the entity
             continue
-        times = batch.column("time").cast("int64").to_pylist() if "time" in batch.schema.names else [0] * batch.num_rows
+        times = (
+            batch.column("time").cast("int64").to_pylist()
+            if "time" in batch.schema.names
+            else [0] * batch.num_rows
+        )
         rows += zip(times, batch.column(name).to_pylist(), strict=True)
     return [v for _, v in sorted(rows, key=lambda r: r[0])]
 
@@ -90,7 +100,9 @@ def _trial(observers=(), seed=3, policy=None):
 def test_trial_recording_verifies_holds_every_entity_and_leaves_the_trial_unchanged(tmp_path):
     path = tmp_path / "trial.rrd"
     rec = open_recording(path, name="test trial")
-    result = _trial([TrialRecorder(TwinLogger(rec, field_grid=3, flush_every=7))], policy=ChunkPolicy())
+    result = _trial(
+        [TrialRecorder(TwinLogger(rec, field_grid=3, flush_every=7))], policy=ChunkPolicy()
+    )
     rec.flush()
     rec.disconnect()
     verify(path)
@@ -101,12 +113,18 @@ def test_trial_recording_verifies_holds_every_entity_and_leaves_the_trial_unchan
     assert {tuple(c.timeline_names) for c in chunks(path)} <= {(), ("time",)}
     # The values read back are the trial's: α per step, the robot's last pose, the chunk predictions.
     log = result.log
-    np.testing.assert_allclose(np.array(column(path, "/signals/alpha/right", "scalars")).ravel(), log["alpha"][:, 1])
+    np.testing.assert_allclose(
+        np.array(column(path, "/signals/alpha/right", "scalars")).ravel(), log["alpha"][:, 1]
+    )
     translations = column(path, "/world/robot", "translation")
     assert len(translations) == len(log["time_s"])
-    np.testing.assert_allclose(np.ravel(translations[-1])[:2], log["robot_pose"][-1, :2], atol=1e-5)  # float32 in the file
+    np.testing.assert_allclose(
+        np.ravel(translations[-1])[:2], log["robot_pose"][-1, :2], atol=1e-5
+    )  # float32 in the file
     assert len(column(path, "/world/magnetic/field", "vectors")[0]) == 9  # the 3 × 3 sample grid
-    tensor = column(path, "/signals/alpha_chunk/left", "values")[-1][0]  # a tensor: shape and buffer
+    tensor = column(path, "/signals/alpha_chunk/left", "values")[-1][
+        0
+    ]  # a tensor: shape and buffer
     np.testing.assert_allclose(tensor["buffer"], [0.3, 0.31, 0.32], rtol=1e-6)
     # Recording only reads: the same trial without it gives the same log.
     plain = _trial(policy=ChunkPolicy())
@@ -116,7 +134,9 @@ def test_trial_recording_verifies_holds_every_entity_and_leaves_the_trial_unchan
 
 def test_env_wrappers_record_shared_control_and_rendered_frames(tmp_path):
     path = tmp_path / "shared.rrd"
-    env = RerunRecorder(gym.make("BiCAST/SharedControl-v0", task="A", time_limit_s=0.2), path, field_grid=0)
+    env = RerunRecorder(
+        gym.make("BiCAST/SharedControl-v0", task="A", time_limit_s=0.2), path, field_grid=0
+    )
     env.reset(seed=0)
     alphas = []
     done = False
@@ -127,12 +147,26 @@ def test_env_wrappers_record_shared_control_and_rendered_frames(tmp_path):
     env.close()
     verify(path)
     paths = entity_paths(path)
-    assert {"/signals/alpha/left", "/signals/haptic_N/right", "/signals/fsr_N/left", "/signals/safety/iou", "/world/plan/centerline", "/costmap/image"} <= paths
+    assert {
+        "/signals/alpha/left",
+        "/signals/haptic_N/right",
+        "/signals/fsr_N/left",
+        "/signals/safety/iou",
+        "/world/plan/centerline",
+        "/costmap/image",
+    } <= paths
     assert "/world/magnetic/field" not in paths  # field_grid=0 turns the grid off
-    np.testing.assert_allclose(np.array(column(path, "/signals/alpha/left", "scalars")).ravel(), np.array(alphas)[:, 0])
+    np.testing.assert_allclose(
+        np.array(column(path, "/signals/alpha/left", "scalars")).ravel(), np.array(alphas)[:, 0]
+    )
 
     frames_path = tmp_path / "navigate.rrd"
-    nav = RerunRecorder(NavigateEnv(task="B", time_limit_s=0.1, render_mode="rgb_array"), frames_path, frames=(64, 48), plan=False)
+    nav = RerunRecorder(
+        NavigateEnv(task="B", time_limit_s=0.1, render_mode="rgb_array"),
+        frames_path,
+        frames=(64, 48),
+        plan=False,
+    )
     nav.reset(seed=1)
     for _ in range(2):
         nav.step(np.zeros(8))
@@ -161,13 +195,24 @@ def test_web_viewer_serves_on_loopback_only_with_analytics_off(tmp_path, capsys)
         assert "http://127.0.0.1:" in url
         ports = [int(p) for p in re.findall(r"127\.0\.0\.1:(\d+)", url)]
         assert len(ports) == 2  # the web viewer (HTTP) and its gRPC proxy
-        listening = subprocess.run(["ss", "-ltnH"], check=False, capture_output=True, text=True).stdout
+        listening = subprocess.run(
+            ["ss", "-ltnH"], check=False, capture_output=True, text=True
+        ).stdout
         for port in ports:
-            mine = [line.split()[3] for line in listening.splitlines() if line.split()[3].endswith(f":{port}")]
+            mine = [
+                line.split()[3]
+                for line in listening.splitlines()
+                if line.split()[3].endswith(f":{port}")
+            ]
             assert mine and all(a.startswith("127.0.0.1:") for a in mine), mine
             with socket.create_connection(("127.0.0.1", port), timeout=2):
                 pass
-        config = subprocess.run([rerun_twin.rerun_executable(), "analytics", "config"], check=False, capture_output=True, text=True).stdout
+        config = subprocess.run(
+            [rerun_twin.rerun_executable(), "analytics", "config"],
+            check=False,
+            capture_output=True,
+            text=True,
+        ).stdout
         assert '"analytics_enabled": false' in config
     finally:
         rec.disconnect()

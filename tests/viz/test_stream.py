@@ -55,7 +55,9 @@ def test_a_subscriber_gets_the_documented_fields_of_every_step():
         assert stream.address[0] == "127.0.0.1" and stream.port > 0  # loopback by default
         client = connect(stream)
         wait_for(lambda: stream.clients == 1)
-        env = StreamPublisher(gym.make("BiCAST/SharedControl-v0", task="A", time_limit_s=0.2), stream)
+        env = StreamPublisher(
+            gym.make("BiCAST/SharedControl-v0", task="A", time_limit_s=0.2), stream
+        )
         _, info = env.reset(seed=0)
         infos, done = [info], False
         while not done:
@@ -72,7 +74,18 @@ def test_a_subscriber_gets_the_documented_fields_of_every_step():
     assert [m["seq"] for m in states] == list(range(len(infos)))
     for m, i in zip(states, infos, strict=True):
         assert m["type"] == "state" and m["episode"] == "episode-0"
-        assert set(m) == {"type", "episode", "seq", "t", "robot_pose", "robot_z_mm", "tips_mm", "alpha", "contact", "goal_distance_mm"}
+        assert set(m) == {
+            "type",
+            "episode",
+            "seq",
+            "t",
+            "robot_pose",
+            "robot_z_mm",
+            "tips_mm",
+            "alpha",
+            "contact",
+            "goal_distance_mm",
+        }
         np.testing.assert_allclose(m["robot_pose"], i["robot_pose"], atol=1e-5)
         np.testing.assert_allclose(m["tips_mm"], i["tips"], atol=1e-5)
         assert m["t"] == pytest.approx(i["time_s"], abs=1e-6)
@@ -88,13 +101,18 @@ def test_a_client_that_stops_reading_does_not_stall_the_producer_and_loses_the_o
         stalled = connect(stream, rcvbuf=4096)  # connects, then never reads
         wait_for(lambda: stream.clients == 1)
         durations = []
-        for seq in range(20000):  # ~40 MB: far more than the socket buffers hold (a few MB on loopback)
+        for seq in range(
+            20000
+        ):  # ~40 MB: far more than the socket buffers hold (a few MB on loopback)
             t0 = time.perf_counter()
             stream.publish({**line, "seq": seq})
             durations.append(time.perf_counter() - t0)
         # Bounded: no network wait in publish. (Single calls can take tens of ms when the OS
         # deschedules this process on a loaded machine, hence the loose bound on the worst one.)
-        assert np.median(durations) < 1e-3 and max(durations) < 0.5, (np.median(durations), max(durations))
+        assert np.median(durations) < 1e-3 and max(durations) < 0.5, (
+            np.median(durations),
+            max(durations),
+        )
         assert sum(durations) < 10.0
         stats = stream.client_stats()[0]
         assert stats["queued"] <= 64 and stats["dropped"] > 15000
@@ -127,7 +145,9 @@ def test_a_client_that_disconnects_mid_run_is_dropped_without_an_error():
 
 
 def test_messages_are_strict_json_and_bad_settings_are_refused():
-    line = encode({"alpha": [float("nan"), np.float32(0.5)], "contact": np.bool_(True), "n": np.int64(3)})
+    line = encode(
+        {"alpha": [float("nan"), np.float32(0.5)], "contact": np.bool_(True), "n": np.int64(3)}
+    )
     assert json.loads(line) == {"alpha": [None, 0.5], "contact": True, "n": 3}
     assert line.endswith(b"\n") and line.count(b"\n") == 1
     with pytest.raises(ValueError, match="queue_size"):

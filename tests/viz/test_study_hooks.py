@@ -50,11 +50,16 @@ def test_study_records_and_streams_and_survives_a_client_leaving(tmp_path, monke
     keys = [s.key for s in study_trials(["fixed"], ["A"], 1, 0)]
     port = rerun_twin._free_port()
     full, partial = [], []
-    clients = [threading.Thread(target=_client, args=(port, full, None)), threading.Thread(target=_client, args=(port, partial, 20))]
+    clients = [
+        threading.Thread(target=_client, args=(port, full, None)),
+        threading.Thread(target=_client, args=(port, partial, 20)),
+    ]
     out, rrd = tmp_path / "study", tmp_path / "study.rrd"
     viewers_before = len(rerun_twin.VIEWERS)
     try:
-        with study_observers(out, keys, rrd, port, live="web") as observe:  # and one live web viewer
+        with study_observers(
+            out, keys, rrd, port, live="web"
+        ) as observe:  # and one live web viewer
             for c in clients:
                 c.start()
             time.sleep(0.5)  # let both subscribe before the trial starts
@@ -71,13 +76,25 @@ def test_study_records_and_streams_and_survives_a_client_leaving(tmp_path, monke
     # The stream: hello, the trial's start with its identity, every step, its end.
     assert full[0]["type"] == "hello"
     start = next(m for m in full if m["type"] == "episode" and m["event"] == "start")
-    assert start == {"type": "episode", "event": "start", "episode": keys[0], "condition": "fixed", "task": "A", "participant": 0}
+    assert start == {
+        "type": "episode",
+        "event": "start",
+        "episode": keys[0],
+        "condition": "fixed",
+        "task": "A",
+        "participant": 0,
+    }
     states = [m for m in full if m["type"] == "state"]
     assert [m["seq"] for m in states] == list(range(len(states))) and len(states) > 100
     assert full[-1]["event"] == "end" and full[-1]["success"] is True
     assert sum(m["type"] == "state" for m in partial) == 20
     # The recording: one trial, merged, verified.
-    result = subprocess.run([rerun_twin.rerun_executable(), "rrd", "verify", str(rrd)], check=False, capture_output=True, text=True)
+    result = subprocess.run(
+        [rerun_twin.rerun_executable(), "rrd", "verify", str(rrd)],
+        check=False,
+        capture_output=True,
+        text=True,
+    )
     assert result.returncode == 0, result.stderr
     recordings = rr.chunk.RrdReader(str(rrd)).recordings()
     assert [r.recording_id for r in recordings] == keys
