@@ -280,28 +280,43 @@ def metrics_figure(study: Study, task: str, out_stem: Path) -> list[Path]:
             )
             lo, hi = float(finite.min()), float(finite.max())
             span = max(hi - lo, 1e-9)
-            level = 0
-            for pair in study.significant_pairs(task, metric):
-                if pair["a"] not in study.conditions or pair["b"] not in study.conditions:
-                    continue
-                a, b = study.conditions.index(pair["a"]), study.conditions.index(pair["b"])
-                y = hi + span * (0.08 + 0.13 * level)
+            # Brackets stacked greedily, shortest first: each on the lowest level where it does not
+            # overlap a bracket already drawn (levels 0.16 of the data range apart).
+            brackets = sorted(
+                (
+                    tuple(sorted((study.conditions.index(p["a"]), study.conditions.index(p["b"]))))
+                    + (p["p_adjusted"],)
+                    for p in study.significant_pairs(task, metric)
+                    if p["a"] in study.conditions and p["b"] in study.conditions
+                ),
+                key=lambda t: t[1] - t[0],
+            )
+            taken: list[list[tuple[int, int]]] = []
+            for a, b, p_adj in brackets:
+                level = next(
+                    (k for k, row in enumerate(taken) if all(b < x or a > y for x, y in row)),
+                    len(taken),
+                )
+                if level == len(taken):
+                    taken.append([])
+                taken[level].append((a, b))
+                y = hi + span * (0.08 + 0.16 * level)
                 ax.plot(
-                    [a, a, b, b],
+                    [a + 0.05, a + 0.05, b - 0.05, b - 0.05],
                     [y - span * 0.03, y, y, y - span * 0.03],
                     color="black",
                     linewidth=0.6,
                 )
                 ax.text(
                     0.5 * (a + b),
-                    y,
-                    _stars(pair["p_adjusted"]),
+                    y - span * 0.01,
+                    _stars(p_adj),
                     ha="center",
                     va="bottom",
                     fontsize=6.5,
                 )
-                level += 1
-            ax.set_ylim(lo - 0.08 * span, hi + span * (0.12 + 0.13 * level))
+            level = len(taken)
+            ax.set_ylim(lo - 0.08 * span, hi + span * (0.12 + 0.16 * level))
         legend_ax = axes.ravel()[-1]
         legend_ax.axis("off")
         has_stats = bool(study.summary.get("per_task", {}).get(task, {}).get("statistics"))
