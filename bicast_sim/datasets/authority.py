@@ -263,7 +263,10 @@ def _finalize(root: Path, manifest: BuildManifest, settings: AuthorityBuildSetti
     fields = {}
     for name in NUMERIC:
         values = np.stack(columns[name]).astype(np.float32)
-        fields[name] = pa.FixedSizeListArray.from_arrays(pa.array(values.reshape(-1), pa.float32()), values.shape[1])
+        if values.shape[1] == 1:  # LeRobot reads shape-(1,) features as scalars
+            fields[name] = pa.array(values[:, 0], pa.float32())
+        else:
+            fields[name] = pa.FixedSizeListArray.from_arrays(pa.array(values.reshape(-1), pa.float32()), values.shape[1])
     for name, typ in (("timestamp", pa.float32()), ("frame_index", pa.int64()), ("episode_index", pa.int64()), ("index", pa.int64()), ("task_index", pa.int64()), ("next.done", pa.bool_())):
         fields[name] = pa.array(columns[name], typ)
     _write_parquet(root / DATA_FILE, pa.table(fields))
@@ -300,7 +303,7 @@ def _finalize(root: Path, manifest: BuildManifest, settings: AuthorityBuildSetti
     ep_cols["success"] = pa.array([e["success"] for e in episodes], pa.bool_())
     ep_cols["sim_duration_s"] = pa.array([e["sim_duration_s"] for e in episodes], pa.float64())
     _write_parquet(root / EPISODES_FILE, pa.table(ep_cols))
-    _write_parquet(root / TASKS_FILE, pa.table({"task_index": pa.array(range(len(TASKS)), pa.int64()), "task": pa.array([TASK_TEXT[t] for t in TASKS])}))
+    _write_parquet(root / TASKS_FILE, _tasks_table())
 
     # meta/stats.json
     stats = {}
@@ -352,6 +355,26 @@ def _finalize(root: Path, manifest: BuildManifest, settings: AuthorityBuildSetti
     }
     atomic_write_json(root / INFO_FILE, info)
     return info
+
+
+def _tasks_table():
+    """meta/tasks.parquet as LeRobot writes it: a pandas frame indexed by the task text with a
+    ``task_index`` column (the pandas index recorded in the schema metadata, so pandas and LeRobot
+    read the text as the index)."""
+    import pyarrow as pa
+
+    pandas_meta = {
+        "index_columns": ["task"],
+        "column_indexes": [],
+        "columns": [
+            {"name": "task_index", "field_name": "task_index", "pandas_type": "int64", "numpy_type": "int64", "metadata": None},
+            {"name": "task", "field_name": "task", "pandas_type": "unicode", "numpy_type": "object", "metadata": None},
+        ],
+        "creator": {"library": "pyarrow", "version": pa.__version__},
+        "pandas_version": "2.2.0",
+    }
+    table = pa.table({"task_index": pa.array(range(len(TASKS)), pa.int64()), "task": pa.array([TASK_TEXT[t] for t in TASKS])})
+    return table.replace_schema_metadata({b"pandas": json.dumps(pandas_meta).encode()})
 
 
 def _write_parquet(path: Path, table) -> None:
