@@ -141,11 +141,22 @@ VIEWERS: list[
 
 
 # ------------------------------------------------------------------------------------ recordings
-def default_blueprint() -> rrb.Blueprint:
-    """3D twin on the left; costmap and microscope in the middle; α, haptics/FSR, safety, magnetics plots."""
+def default_blueprint(bounds_mm: tuple[float, float, float, float] | None = None) -> rrb.Blueprint:
+    """3D twin on the left; costmap and microscope in the middle; α, haptics/FSR, safety, magnetics
+    plots. With the phantom's ``bounds_mm`` the 3D eye frames the phantom (the 30 mm shafts would
+    otherwise set the zoom), looking down at it from the front at ~45°."""
+    eye = None
+    if bounds_mm is not None:
+        xmin, ymin, xmax, ymax = bounds_mm
+        cx, cy, size = 0.5 * (xmin + xmax), 0.5 * (ymin + ymax), max(xmax - xmin, ymax - ymin)
+        eye = rrb.EyeControls3D(
+            position=[cx, cy - 1.4 * size, 1.8 * size],
+            look_target=[cx, cy, 0.0],
+            eye_up=[0.0, 0.0, 1.0],
+        )
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(name="twin", origin="/world"),
+            rrb.Spatial3DView(name="twin", origin="/world", eye_controls=eye),
             rrb.Vertical(
                 rrb.Spatial2DView(name="costmap", origin="/costmap"),
                 rrb.Spatial2DView(name="microscope", origin="/microscope"),
@@ -167,9 +178,9 @@ def default_blueprint() -> rrb.Blueprint:
                 ),
                 rrb.BarChartView(name="α chunk", origin="/signals/alpha_chunk"),
             ),
-            column_shares=[3, 2, 2],
+            column_shares=[4, 2, 2],
         ),
-        rrb.TimePanel(state="expanded"),
+        rrb.TimePanel(state="collapsed"),
     )
 
 
@@ -292,7 +303,6 @@ def open_recording(
         raise ValueError(f"live must be one of {LIVE_MODES}, got {live!r}")
     if path is not None and Path(path).suffix != ".rrd":
         raise ValueError(f"rerun recordings end in .rrd, got {path}")
-    blueprint = blueprint or default_blueprint()
     rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
     rec.send_recording_name(name)
     sinks = []
@@ -303,6 +313,8 @@ def open_recording(
         connect = start_viewer(live, port, web_port)
     if connect is not None:
         sinks.append(rr.GrpcSink(connect))
+    # The layout: ``blueprint`` when given, else ``TwinLogger.log_scene`` sends ``default_blueprint``
+    # framed on the phantom (one blueprint per recording: a viewer opening a file takes the first).
     rec.set_sinks(*sinks, default_blueprint=blueprint)
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     return rec
@@ -310,6 +322,15 @@ def open_recording(
 
 # ------------------------------------------------------------------------------------ the logger
 _Z_TO_X = rr.RotationAxisAngle(axis=[0.0, 1.0, 0.0], degrees=90.0)  # turns a +z primitive onto +x
+
+
+def _series(name: str, colour: str, light: bool = False) -> dict:
+    """SeriesLines style of a scalar entity: its legend name and colour (lighter for a second
+    quantity of the same arm)."""
+    rgb = np.array(COLOURS[colour][:3], dtype=float)
+    if light:
+        rgb = rgb + 0.5 * (255 - rgb)
+    return {"colors": [tuple(int(c) for c in rgb)], "names": [name]}
 
 
 def _costmap_image(costmap) -> tuple[np.ndarray, int]:
@@ -331,8 +352,9 @@ def _costmap_image(costmap) -> tuple[np.ndarray, int]:
 class TwinLogger:
     """Logs the twin's state to a rerun recording stream (entity paths in the module docstring).
 
-    ``log_scene`` once per phantom (static geometry), ``log_step`` each control step, ``flush()``
-    at the end (and before disconnecting the recording).
+    ``log_scene`` once per phantom (static geometry; the first also sends ``default_blueprint``
+    framed on the phantom unless ``send_blueprint=False``), ``log_step`` each control step,
+    ``flush()`` at the end (and before disconnecting the recording).
     """
 
     def __init__(
@@ -341,6 +363,7 @@ class TwinLogger:
         field_grid: int = FIELD_GRID,
         field_spacing_mm: float = FIELD_SPACING_MM,
         flush_every: int = FLUSH_EVERY,
+        send_blueprint: bool = True,
     ):
         if field_grid < 0:
             raise ValueError(f"field_grid must be ≥ 0, got {field_grid}")
@@ -355,6 +378,7 @@ class TwinLogger:
         self._costmap_stride = 1
         self.time_offset_s = 0.0  # added to the twin's time (episodes follow one another)
         self.flush_every = int(flush_every)
+        self.send_blueprint = send_blueprint
         self._rows: dict[str, tuple] = {}
         self._steps = 0
 
@@ -443,6 +467,11 @@ class TwinLogger:
                     static=True,
                 )
             self._scene_of = twin.phantom
+            if self.send_blueprint:  # the layout, its 3D eye framing this phantom (once)
+                self.rec.send_blueprint(
+                    default_blueprint(twin.phantom.bounds_mm), make_active=True, make_default=True
+                )
+                self.send_blueprint = False
         if costmap is not None and costmap is not self._costmap:
             image, self._costmap_stride = _costmap_image(costmap)
             rec.log("costmap/image", rr.Image(image), static=True)
@@ -546,8 +575,20 @@ class TwinLogger:
             vectors=TORQUE_MM_PER_MN_MM * 1e-3 * wrench.torque_uNmm,
             origins=centre,
         )
-        add("signals/magnetic/lateral_mN", rr.Scalars, t, scalars=wrench.lateral_force_uN * 1e-3)
-        add("signals/magnetic/vertical_mN", rr.Scalars, t, scalars=wrench.vertical_force_uN * 1e-3)
+        add(
+            "signals/magnetic/lateral_mN",
+            rr.Scalars,
+            t,
+            style=_series("lateral_mN", "force"),
+            scalars=wrench.lateral_force_uN * 1e-3,
+        )
+        add(
+            "signals/magnetic/vertical_mN",
+            rr.Scalars,
+            t,
+            style=_series("vertical_mN", "torque"),
+            scalars=wrench.vertical_force_uN * 1e-3,
+        )
         if self.field_grid:
             points, field_mT = self.field_samples(twin, centre)
             add(
@@ -561,7 +602,9 @@ class TwinLogger:
 
         if alpha is not None:
             for arm, v in zip(ARMS, np.asarray(alpha, dtype=float).reshape(2), strict=True):
-                add(f"signals/alpha/{arm}", rr.Scalars, t, scalars=v)
+                add(
+                    f"signals/alpha/{arm}", rr.Scalars, t, style=_series(f"α {arm}", arm), scalars=v
+                )
         if haptic_N is not None:
             h = np.asarray(haptic_N, dtype=float).reshape(2, -1)
             vectors = np.zeros((2, 3))
@@ -575,19 +618,49 @@ class TwinLogger:
                     vectors=HAPTIC_MM_PER_N * vectors[k],
                     origins=tips[k],
                 )
-                add(f"signals/haptic_N/{arm}", rr.Scalars, t, scalars=np.linalg.norm(h[k]))
+                add(
+                    f"signals/haptic_N/{arm}",
+                    rr.Scalars,
+                    t,
+                    style=_series(f"|F| {arm}", arm),
+                    scalars=np.linalg.norm(h[k]),
+                )
         for name, values in (("fsr_N", fsr_N), ("intent", intent)):
             if values is not None:
                 for arm, v in zip(ARMS, np.asarray(values, dtype=float).reshape(2), strict=True):
-                    add(f"signals/{name}/{arm}", rr.Scalars, t, scalars=v)
+                    add(
+                        f"signals/{name}/{arm}",
+                        rr.Scalars,
+                        t,
+                        style=_series(f"{name} {arm}", arm, light=name == "intent"),
+                        scalars=v,
+                    )
         if safety is not None:
             iou, d_min = np.asarray(safety, dtype=float).reshape(2)
-            add("signals/safety/iou", rr.Scalars, t, scalars=iou)
-            add("signals/safety/d_min_mm", rr.Scalars, t, scalars=d_min)
+            add("signals/safety/iou", rr.Scalars, t, style=_series("IoU", "torque"), scalars=iou)
+            add(
+                "signals/safety/d_min_mm",
+                rr.Scalars,
+                t,
+                style=_series("d_min (mm)", "plan"),
+                scalars=d_min,
+            )
         if goal_distance_mm is not None:
-            add("signals/goal_distance_mm", rr.Scalars, t, scalars=goal_distance_mm)
+            add(
+                "signals/goal_distance_mm",
+                rr.Scalars,
+                t,
+                style=_series("goal (mm)", "plan"),
+                scalars=goal_distance_mm,
+            )
         if contact is not None:
-            add("signals/contact", rr.Scalars, t, scalars=float(bool(contact)))
+            add(
+                "signals/contact",
+                rr.Scalars,
+                t,
+                style=_series("contact", "left"),
+                scalars=float(bool(contact)),
+            )
         if chunks is not None:  # rare (a network policy): logged at once
             c = np.asarray(chunks, dtype=float)
             if c.ndim == 2 and c.shape[0] == 2:
@@ -610,7 +683,9 @@ class TwinLogger:
             return
         buffer = self._rows.get(path)
         if buffer is None:
-            if style:  # constant styling once, static
+            if style and archetype is rr.Scalars:  # a series' colour and name once, static
+                self.rec.log(path, rr.SeriesLines(**style), static=True)
+            elif style:  # constant styling once, static
                 self.rec.log(path, archetype.from_fields(**style), static=True)
             buffer = self._rows[path] = (archetype, [], {name: [] for name in fields})
         _, times, values = buffer
