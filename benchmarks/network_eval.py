@@ -18,8 +18,10 @@ Sizing (the paper trains 60 epochs of 224 px ResNet-50 windows on two A100s):
 - ``backbone`` (ResNet-18/34/50 inside that Transformer) and ``comparison`` (each architecture alone
   on the frames, vision only, mean-pooled over the window, the same heads; ViT and MViT in small
   forms) are heavier per frame and train ``--heavy-epochs`` on ``--heavy-train-items`` windows.
-All runs use lr 1e-3 (not the paper's 1e-4: with so few epochs from scratch 1e-4 barely moves) unless
-``--lr`` says otherwise; the rest of the loss as the paper. The tables print these settings.
+All runs use lr 3e-4 and random shifts of ±4 px (``--lr``, ``--shift``; on this data lr 1e-4 or no
+shifts overfit the two training tasks within 1-2 epochs), the rest of the loss as the paper; with
+``--seeds N`` every experiment is trained N times and the tables give mean ± SD. The tables print
+these settings.
 """
 
 from __future__ import annotations
@@ -131,8 +133,8 @@ PAPER_ABLATION = {
 }
 
 
-def run_experiment(name: str, args, data_cache: dict, out: Path) -> dict:
-    path = out / f"{name}.json"
+def run_experiment(name: str, seed: int, args, data_cache: dict, out: Path) -> dict:
+    path = out / f"{name}_s{seed}.json"
     if path.is_file():
         return json.loads(path.read_text())
     group, label, config, heavy = EXPERIMENTS[name]
@@ -144,7 +146,8 @@ def run_experiment(name: str, args, data_cache: dict, out: Path) -> dict:
         lambda_s=0.0 if name == "lambda_s0" else 0.1,
         max_train_items=limit,
         threads=args.threads,
-        seed=args.seed,
+        seed=seed,
+        augment_shift_px=args.shift,
     )
     key = (config.image_size, config.window)
     if key not in data_cache:  # read each split once (chunk 10 covers every C), shared by all runs
@@ -160,7 +163,7 @@ def run_experiment(name: str, args, data_cache: dict, out: Path) -> dict:
         from bicast_sim.network.data import even_subset
 
         train_data = train_data.subset(even_subset(len(train_data), limit))
-    run_dir = Path(args.runs) / name
+    run_dir = Path(args.runs) / f"{name}_s{seed}"
     t0 = time.perf_counter()
     result = train(config, tc, train_data, splits["val"], run_dir, resume=True)
     seconds = time.perf_counter() - t0
@@ -168,6 +171,7 @@ def run_experiment(name: str, args, data_cache: dict, out: Path) -> dict:
     scored = evaluate(model, splits["test"])
     record = {
         "name": name,
+        "seed": seed,
         "group": group,
         "label": label,
         "config": config.to_dict(),
@@ -186,47 +190,86 @@ def run_experiment(name: str, args, data_cache: dict, out: Path) -> dict:
     return record
 
 
-def _fmt(x: float) -> str:
+def _fmt(x) -> str:
     return "–" if x is None or not np.isfinite(x) else f"{x:.4f}"
 
 
+def aggregate(records: list[dict]) -> dict:
+    """Records of one experiment over seeds → label, mean and SD of each metric per arm, sizes."""
+    first = records[0]
+    out = {
+        "label": first["label"],
+        "group": first["group"],
+        "seeds": len(records),
+        "train_items": first["train_items"],
+        "epochs": first["train"]["epochs"],
+        "parameters": first["parameters"],
+        "config": first["config"],
+    }
+    for arm in "LR":
+        for k in ("mae", "rmse", "r2", "smoothness"):
+            values = np.array([r["ensembled"][arm][k] for r in records])
+            out[f"{k}_{arm}"] = (
+                float(values.mean()),
+                float(values.std(ddof=1)) if len(values) > 1 else 0.0,
+            )
+    for k in ("mae", "rmse", "r2"):
+        values = np.array([np.mean([r["ensembled"][a][k] for a in "LR"]) for r in records])
+        out[k] = (float(values.mean()), float(values.std(ddof=1)) if len(values) > 1 else 0.0)
+    return out
+
+
+def _ms(pair, sd: bool) -> str:
+    m, s = pair
+    return _fmt(m) + (f" ± {s:.4f}" if sd and s > 0 else "")
+
+
 def tables(records: dict, args) -> str:
+    by_name: dict[str, list] = {}
+    for r in records.values():
+        by_name.setdefault(r["name"], []).append(r)
+    agg = {n: aggregate(sorted(rs, key=lambda r: r["seed"])) for n, rs in by_name.items()}
     lines = ["# Authority network: comparison and ablation (sized down for CPU)", ""]
     lines.append(
         f"Command: `{args.command}`; machine: {platform.machine()}, {os.cpu_count()} shared cores, torch {torch.__version__}."
     )
     lines.append(
-        f"Dataset: `{args.data}` (test split = task B episodes not used for training or validation). All frames 64 × 64."
+        f"Dataset: `{args.data}` (test split = task B episodes used neither for training nor validation). All frames 64 × 64 (resized from the 224 × 224 policy camera)."
     )
     lines.append(
-        f"Light runs: {args.epochs} epochs on {args.train_items or 'all'} training windows; heavy runs (backbone, comparison): {args.heavy_epochs} epochs on {args.heavy_train_items or 'all'} windows; lr {args.lr}, batch 32, w_L 0.6, w_R 0.4, λ_s 0.1, λ₁ 1e-3 (on the mean |θ|), Huber δ 0.1."
+        f"Light runs (modality, smoothness, chunk): {args.epochs} epochs on {args.train_items or 'all'} training windows; heavy runs (backbone, comparison): "
+        f"{args.heavy_epochs} epochs on {args.heavy_train_items or 'all'} windows. lr {args.lr} (the paper: 1e-4 for 60 epochs), random shifts of ±{args.shift} px, "
+        "batch 32, w_L 0.6, w_R 0.4, λ_s 0.1, λ₁ 1e-3 (on the mean |θ|), Huber δ 0.1; each run keeps its epoch of lowest validation loss."
     )
     lines.append(
-        "Metrics of the ensembled α on the test split; smoothness = mean |α̂_{t+1} − α̂_t| (our definition). Paper rows: the paper's values (224 px, 60 epochs, real data)."
+        "Metrics of the ensembled α on the test split; smoothness = mean |α̂_{t+1} − α̂_t| per step (our definition). Values are mean ± SD over the seeds listed; the paper's values (224 px, 60 epochs, human-annotated real data) are given beside."
     )
-    cmp_rows = [r for r in records.values() if r["group"] == "comparison"]
-    full = records.get("full")
-    if cmp_rows or full:
+    cmp_names = [n for n, a in agg.items() if a["group"] == "comparison"]
+    if cmp_names or "full" in agg:
         lines += [
             "",
             "## Network comparison",
             "",
-            "| Method | MAE L | MAE R | RMSE L | RMSE R | R² L | R² R | Smooth. L | Smooth. R | params | train windows × epochs |",
-            "|---" * 11 + "|",
+            "| Method | MAE L | MAE R | RMSE L | RMSE R | R² L | R² R | Smooth. L | Smooth. R | params | windows × epochs | seeds |",
+            "|---" * 12 + "|",
         ]
-        for r in cmp_rows + (
-            [dict(full, label="Bi-CAST (small: CNN + Transformer, all modalities)")] if full else []
-        ):
-            m = r["ensembled"]
-            cells = [m[a][k] for k in ("mae", "rmse", "r2", "smoothness") for a in "LR"]
+        rows = [agg[n] for n in cmp_names] + (
+            [dict(agg["full"], label="Bi-CAST (small: CNN + Transformer, all modalities)")]
+            if "full" in agg
+            else []
+        )
+        for a in rows:
+            cells = [
+                a[f"{k}_{arm}"][0] for k in ("mae", "rmse", "r2", "smoothness") for arm in "LR"
+            ]
             lines.append(
-                f"| {r['label']} | "
+                f"| {a['label']} | "
                 + " | ".join(_fmt(c) for c in cells)
-                + f" | {r['parameters'] / 1e6:.2f} M | {r['train_items']} × {r['train']['epochs']} |"
+                + f" | {a['parameters'] / 1e6:.2f} M | {a['train_items']} × {a['epochs']} | {a['seeds']} |"
             )
         lines += [
             "",
-            "Paper (Table: network comparison):",
+            "The paper's table (network comparison):",
             "",
             "| Method | MAE L | MAE R | RMSE L | RMSE R | R² L | R² R | Smooth. L | Smooth. R |",
             "|---" * 9 + "|",
@@ -237,8 +280,8 @@ def tables(records: dict, args) -> str:
         "",
         "## Ablation",
         "",
-        "| Group | Configuration | MAE | RMSE | R² | paper MAE | paper RMSE | paper R² | train windows × epochs |",
-        "|---" * 9 + "|",
+        "| Group | Configuration | MAE | RMSE | R² | R² L / R | paper MAE | paper RMSE | paper R² | windows × epochs | seeds |",
+        "|---" * 11 + "|",
     ]
     group_names = {
         "backbone": "Visual backbone",
@@ -247,26 +290,27 @@ def tables(records: dict, args) -> str:
         "chunk": "Chunk size",
     }
     for group in ("backbone", "modality", "smoothness", "chunk"):
-        rows = [r for r in records.values() if r["group"] == group]
-        if group == "chunk" and full:
-            rows = sorted(rows + [dict(full, label="C = 5")], key=lambda r: r["config"]["chunk"])
-        if group == "smoothness" and full:
-            rows = rows + [dict(full, label="λ_s = 0.1")]
-        for r in rows:
-            m = r["ensembled"]
-            mean = [np.mean([m[a][k] for a in "LR"]) for k in ("mae", "rmse", "r2")]
-            paper = PAPER_ABLATION.get(r["label"], (None, None, None))
-            lines.append(
-                f"| {group_names[group]} | {r['label']} | "
-                + " | ".join(_fmt(x) for x in mean)
-                + " | "
-                + " | ".join(_fmt(x) for x in paper)
-                + f" | {r['train_items']} × {r['train']['epochs']} |"
+        rows = [a for a in agg.values() if a["group"] == group]
+        if group == "chunk" and "full" in agg:
+            rows = sorted(
+                [*rows, dict(agg["full"], label="C = 5")], key=lambda a: a["config"]["chunk"]
             )
-    lines.append("")
-    lines.append(
-        "Ablation values are the means of the two arms (the paper gives one value per configuration)."
-    )
+        if group == "smoothness" and "full" in agg:
+            rows = [*rows, dict(agg["full"], label="λ_s = 0.1")]
+        if group == "modality":
+            order = {"Vision only": 0, "Vision + FSR": 1, "Vision + FSR + Safety": 2}
+            rows = sorted(rows, key=lambda a: order.get(a["label"], 9))
+        for a in rows:
+            paper = PAPER_ABLATION.get(a["label"], (None, None, None))
+            lines.append(
+                f"| {group_names[group]} | {a['label']} | {_ms(a['mae'], True)} | {_ms(a['rmse'], True)} | {_ms(a['r2'], True)} | {a['r2_L'][0]:.3f} / {a['r2_R'][0]:.3f} | "
+                + " | ".join(_fmt(x) for x in paper)
+                + f" | {a['train_items']} × {a['epochs']} | {a['seeds']} |"
+            )
+    lines += [
+        "",
+        "Ablation values are the means of the two arms (the paper gives one value per configuration).",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -286,13 +330,21 @@ def main() -> None:
     parser.add_argument(
         "--only", help="comma-separated experiment names (default: all of the groups)"
     )
-    parser.add_argument("--epochs", type=int, default=8)
+    parser.add_argument("--epochs", type=int, default=12)
     parser.add_argument("--train-items", type=int, default=0)
     parser.add_argument("--heavy-epochs", type=int, default=2)
     parser.add_argument("--heavy-train-items", type=int, default=600)
-    parser.add_argument("--lr", type=float, default=1e-3)
-    parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--lr", type=float, default=3e-4)
+    parser.add_argument(
+        "--shift",
+        type=int,
+        default=4,
+        help="training augmentation: random shifts up to this many px",
+    )
+    parser.add_argument(
+        "--seeds", type=int, default=1, help="train each experiment with seeds 0 .. N-1"
+    )
+    parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
     args.command = "python benchmarks/network_eval.py " + " ".join(sys.argv[1:])
     out = Path(args.out)
@@ -305,15 +357,16 @@ def main() -> None:
     if args.only:
         names = [n for n in args.only.split(",") if n in EXPERIMENTS]
     data_cache: dict = {}
-    for name in names:
-        t0 = time.perf_counter()
-        r = run_experiment(name, args, data_cache, out)
-        m = r["ensembled"]
-        print(
-            f"{name:>18}: MAE {m['L']['mae']:.4f}/{m['R']['mae']:.4f} R² {m['L']['r2']:.3f}/{m['R']['r2']:.3f} ({time.perf_counter() - t0:.0f} s)",
-            flush=True,
-        )
-    records = {p.stem: json.loads(p.read_text()) for p in sorted(out.glob("*.json"))}
+    for seed in range(args.seeds):
+        for name in names:
+            t0 = time.perf_counter()
+            r = run_experiment(name, seed, args, data_cache, out)
+            m = r["ensembled"]
+            print(
+                f"{name:>18} seed {seed}: MAE {m['L']['mae']:.4f}/{m['R']['mae']:.4f} R² {m['L']['r2']:.3f}/{m['R']['r2']:.3f} ({time.perf_counter() - t0:.0f} s)",
+                flush=True,
+            )
+    records = {p.stem: json.loads(p.read_text()) for p in sorted(out.glob("*_s*.json"))}
     (out / "tables.md").write_text(tables(records, args))
     print(f"-> {out / 'tables.md'}")
 

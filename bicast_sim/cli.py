@@ -161,7 +161,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
 
 
 def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--condition", default="all", help="manual, fixed, discrete, oracle, comma-separated, 'all', or package.module:Class")
+    parser.add_argument("--condition", default="all", help="manual, fixed, discrete, bicast, oracle, comma-separated, 'all', or package.module:Class")
     parser.add_argument("--task", default="all", help="A, B, C, comma-separated or 'all' (with --phantom: that file's targets)")
     parser.add_argument("--participants", type=int, default=8)
     parser.add_argument("--experienced", type=int, default=2, help="how many of the participants are experienced")

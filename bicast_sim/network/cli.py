@@ -32,6 +32,7 @@ TRAIN_FLAGS = (
     "max_train_items",
     "max_eval_items",
     "threads",
+    "augment_shift_px",
 )
 
 
@@ -238,7 +239,13 @@ def _model_and_training(p: argparse.ArgumentParser, epochs_default: int | None =
         type=int,
         help="validate on this many windows (0: all)",
     )
-    p.add_argument("--threads", type=int, help="torch threads (default 2)")
+    p.add_argument("--threads", type=int, help="torch threads (default 1)")
+    p.add_argument(
+        "--augment-shift-px",
+        dest="augment_shift_px",
+        type=int,
+        help="random shift of the training windows, px (default 0)",
+    )
 
 
 def add_parsers(sub) -> None:

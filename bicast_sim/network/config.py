@@ -173,8 +173,8 @@ class NetworkConfig:
 
     @classmethod
     def small(cls, **overrides) -> NetworkConfig:
-        """The CPU configuration shipped in policies/: 64 × 64 frames, a four-layer CNN, a two-layer
-        Transformer of width 64 + 16 + 16 = 96."""
+        """The CPU configuration shipped in policies/: 64 × 64 frames, a four-layer CNN (a stride-4 patch
+        convolution first), a two-layer Transformer of width 64 + 16 + 16 = 96."""
         base = {
             "backbone": "small",
             "image_size": 64,
@@ -213,7 +213,10 @@ class TrainConfig:
     """Training. ``l1_reduction``: ``mean`` applies λ₁ to the mean |θ| over all parameters, ``sum`` to
     the literal Σ|θ| of the paper's formula (see ``loss.l1_penalty`` for why ``mean`` is the default).
     ``huber_delta``: the Huber loss's transition (α units). ``max_train_items`` / ``max_eval_items``
-    subsample the splits (evenly, deterministically) for sized-down runs; 0 uses everything."""
+    subsample the splits (evenly, deterministically) for sized-down runs; 0 uses everything.
+    ``threads``: torch threads (1 by default: on the shared 2-core machine two threads were 2-9× slower
+    per batch than one). ``augment_shift_px``: during training, shift each window's frames (all f
+    alike) by a random whole number of pixels up to this in x and y (edges replicated); 0 disables it."""
 
     epochs: int = 60
     batch_size: int = 32
@@ -228,12 +231,13 @@ class TrainConfig:
     seed: int = 0
     max_train_items: int = 0
     max_eval_items: int = 0
-    threads: int = 2
+    threads: int = 1
+    augment_shift_px: int = 0
 
     def __post_init__(self) -> None:
         for name in ("epochs", "batch_size", "threads"):
             _positive_int(getattr(self, name), name)
-        for name in ("max_train_items", "max_eval_items", "seed"):
+        for name in ("max_train_items", "max_eval_items", "seed", "augment_shift_px"):
             _check(
                 isinstance(getattr(self, name), int) and getattr(self, name) >= 0,
                 name,

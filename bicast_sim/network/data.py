@@ -77,34 +77,41 @@ def _open(root, split: str, window: int, chunk: int):
 
 
 def windows_from_dataset(dataset, image_size: int, indices=None, progress=None) -> Windows:
-    """Read ``dataset[i]`` for the given indices (all by default) into a ``Windows``."""
-    indices = range(len(dataset)) if indices is None else indices
-    cols: dict[str, list] = {
-        k: [] for k in ("frames", "fsr", "safety", "alpha", "valid", "episode", "frame")
-    }
-    for i in indices:
+    """Read ``dataset[i]`` for the given indices (all by default) into a ``Windows``.
+
+    The arrays are allocated once from the first item's shapes and filled in place: appending
+    thousands of small tensors between the large transient 224 px float frames fragmented the heap to
+    ~10 GB resident for a 4000-window split."""
+    indices = list(range(len(dataset)) if indices is None else indices)
+    if not indices:
+        raise ValueError("the dataset split is empty")
+    out: Windows | None = None
+    for row, i in enumerate(indices):
         item = dataset[int(i)]
         frames = resize_frames(torch.as_tensor(item["frames"], dtype=torch.float32), image_size)
-        cols["frames"].append((frames * 255.0).round().clamp(0, 255).to(torch.uint8))
-        cols["fsr"].append(torch.as_tensor(item["fsr"], dtype=torch.float32))
-        cols["safety"].append(torch.as_tensor(item["safety"], dtype=torch.float32))
-        cols["alpha"].append(torch.as_tensor(item["alpha"], dtype=torch.float32))
-        cols["valid"].append(torch.as_tensor(item["valid"], dtype=torch.bool))
-        cols["episode"].append(int(item["episode_index"]))
-        cols["frame"].append(int(item["frame_index"]))
+        if out is None:
+            n = len(indices)
+            f, c = frames.shape[:2]
+            out = Windows(
+                frames=torch.empty((n, f, c, image_size, image_size), dtype=torch.uint8),
+                fsr=torch.empty((n, *item["fsr"].shape), dtype=torch.float32),
+                safety=torch.empty((n, *item["safety"].shape), dtype=torch.float32),
+                alpha=torch.empty((n, *item["alpha"].shape), dtype=torch.float32),
+                valid=torch.empty((n, *item["valid"].shape), dtype=torch.bool),
+                episode=torch.empty(n, dtype=torch.long),
+                frame=torch.empty(n, dtype=torch.long),
+            )
+        out.frames[row] = (frames * 255.0).round_().clamp_(0, 255).to(torch.uint8)
+        out.fsr[row] = torch.as_tensor(item["fsr"], dtype=torch.float32)
+        out.safety[row] = torch.as_tensor(item["safety"], dtype=torch.float32)
+        out.alpha[row] = torch.as_tensor(item["alpha"], dtype=torch.float32)
+        out.valid[row] = torch.as_tensor(item["valid"], dtype=torch.bool)
+        out.episode[row] = int(item["episode_index"])
+        out.frame[row] = int(item["frame_index"])
+        del item, frames
         if progress:
             progress(1)
-    if not cols["frames"]:
-        raise ValueError("the dataset split is empty")
-    return Windows(
-        frames=torch.stack(cols["frames"]),
-        fsr=torch.stack(cols["fsr"]),
-        safety=torch.stack(cols["safety"]),
-        alpha=torch.stack(cols["alpha"]),
-        valid=torch.stack(cols["valid"]),
-        episode=torch.tensor(cols["episode"], dtype=torch.long),
-        frame=torch.tensor(cols["frame"], dtype=torch.long),
-    )
+    return out
 
 
 def _dataset_stamp(root: Path) -> str:

@@ -67,28 +67,32 @@ def sinusoidal_embedding(length: int, dim: int) -> torch.Tensor:
 
 
 # ------------------------------------------------------------------------------------------ backbones
-def _conv_bn(cin: int, cout: int, kernel: int, stride: int) -> nn.Sequential:
+def _conv_bn(
+    cin: int, cout: int, kernel: int, stride: int, padding: int | None = None
+) -> nn.Sequential:
+    pad = kernel // 2 if padding is None else padding
     return nn.Sequential(
-        nn.Conv2d(cin, cout, kernel, stride, kernel // 2, bias=False),
+        nn.Conv2d(cin, cout, kernel, stride, pad, bias=False),
         nn.BatchNorm2d(cout),
         nn.ReLU(inplace=True),
     )
 
 
 class SmallCNN(nn.Module):
-    """Four stride-2 convolutions, then the flattened map (not a global pool: where the robot is in
-    the phantom matters for the authority) → ``out_dim``. At 64 px the map is 4 × 4."""
+    """A 4 × 4 stride-4 patch convolution, two stride-2 convolutions and one at stride 1, then the
+    flattened map (not a global pool: where the robot is in the phantom matters for the authority)
+    → ``out_dim``. At 64 px the map is 4 × 4; ~2 M multiply-adds per frame."""
 
     def __init__(self, width: int, image_size: int):
         super().__init__()
         self.features = nn.Sequential(
-            _conv_bn(3, width, 5, 2),
+            _conv_bn(3, width, 4, 4, padding=0),
             _conv_bn(width, width, 3, 2),
             _conv_bn(width, 2 * width, 3, 2),
-            _conv_bn(2 * width, 2 * width, 3, 2),
+            _conv_bn(2 * width, 2 * width, 3, 1),
         )
-        side = image_size
-        for _ in range(4):
+        side = image_size // 4
+        for _ in range(2):
             side = (side + 1) // 2
         self.out_dim = 2 * width * side * side
 

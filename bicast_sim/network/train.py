@@ -58,8 +58,29 @@ def batches(n: int, batch_size: int, generator: torch.Generator | None):
         yield order[start : start + batch_size]
 
 
-def _loss(model, data: Windows, idx, tc: TrainConfig):
-    pred = model(data.float_frames(idx), data.fsr[idx], data.safety[idx])
+def random_shift(
+    frames: torch.Tensor, max_px: int, generator: torch.Generator | None
+) -> torch.Tensor:
+    """(B, f, 3, S, S): each window shifted by its own random (dx, dy) ∈ [−max_px, max_px]² pixels,
+    the same for its f frames, edges replicated."""
+    if max_px <= 0:
+        return frames
+    b, f, c, h, w = frames.shape
+    padded = torch.nn.functional.pad(
+        frames.reshape(b, f * c, h, w), (max_px,) * 4, mode="replicate"
+    )
+    offsets = torch.randint(0, 2 * max_px + 1, (b, 2), generator=generator)
+    out = torch.stack(
+        [padded[i, :, dy : dy + h, dx : dx + w] for i, (dx, dy) in enumerate(offsets.tolist())]
+    )
+    return out.reshape(b, f, c, h, w)
+
+
+def _loss(model, data: Windows, idx, tc: TrainConfig, generator: torch.Generator | None = None):
+    frames = data.float_frames(idx)
+    if generator is not None:  # training: augmentation (evaluation passes no generator)
+        frames = random_shift(frames, tc.augment_shift_px, generator)
+    pred = model(frames, data.fsr[idx], data.safety[idx])
     return pred, authority_loss(
         pred,
         data.alpha[idx],
@@ -145,11 +166,11 @@ def train(
         t0 = time.perf_counter()
         total, huber, n_seen = 0.0, torch.zeros(2), 0
         for idx in batches(len(train_data), tc.batch_size, generator):
-            _, terms = _loss(model, train_data, idx, tc)
+            _, terms = _loss(model, train_data, idx, tc, generator)
             optimiser.zero_grad(set_to_none=True)
             terms.total.backward()
             optimiser.step()
-            total += float(terms.total) * len(idx)
+            total += float(terms.total.detach()) * len(idx)
             huber += terms.huber * len(idx)
             n_seen += len(idx)
         val = score(model, val_data, tc)

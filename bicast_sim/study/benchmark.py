@@ -31,8 +31,10 @@ from bicast_sim.study.metrics import smoothness_scores
 from bicast_sim.study.protocol import TrialSpec, study_trials
 from bicast_sim.study.stats import friedman, pairwise_wilcoxon
 
-CONDITIONS = ("manual", "fixed", "discrete", "oracle")  # the available conditions ("all")
-UNAVAILABLE = {"bicast": "the Bi-CAST network condition needs the trained authority network (not built yet)"}
+# The available conditions ("all"): the paper's four (bicast: the shipped network, policies/) and the
+# privileged oracle reference.
+CONDITIONS = ("manual", "fixed", "discrete", "bicast", "oracle")
+UNAVAILABLE: dict[str, str] = {}
 TASKS = ("A", "B", "C")
 METRICS = ("completion_time_s", "path_length_cm", "avg_speed_cm_s", "collisions", "smoothness", "success")
 PROXIES = ("corrective_effort_mm_s", "override_grip_time_s")
@@ -76,6 +78,10 @@ def _policy(condition: str, task):
 
     if condition == "oracle":
         return load_policy("oracle", phantom=task.phantom, route=task.route)
+    if condition == "bicast":  # the shipped small network (bicast_sim.resources: policies/bicast_small.pt)
+        from bicast_sim.authority.bicast import BicastPolicy
+
+        return BicastPolicy()
     return load_policy(condition)
 
 

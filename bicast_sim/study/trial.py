@@ -20,6 +20,7 @@ from bicast_sim.authority import AuthorityContext
 from bicast_sim.operators.fsr import FsrCalibration
 from bicast_sim.operators.shared_control import SharedControlLoop
 from bicast_sim.render.occlusion import visible_iou
+from bicast_sim.render.policy_frames import FrameHistory
 from bicast_sim.study.metrics import TrialMetrics, corrective_effort, override_grip_time_s, trial_metrics
 
 
@@ -72,7 +73,10 @@ def run_trial(env, operator, policy, calibration: FsrCalibration, seed: int, cos
 
         perceive = TrackerPerception(base)
         _, info = perceive.start(info)
-    alpha = np.asarray(policy.act(_context(info, loop.features, 1.0)), dtype=float)
+    # Frames only for policies that read them (rendering costs ~6 ms a step on CPU), from the same
+    # policy camera and window as the authority dataset (render.policy_frames).
+    window = FrameHistory(getattr(policy, "window", 4)) if getattr(policy, "uses_frames", False) else None
+    alpha = np.asarray(policy.act(_context(info, loop.features, 1.0, window, base)), dtype=float)
     log = TrialLog()
     done = False
     while not done:
@@ -96,7 +100,7 @@ def run_trial(env, operator, policy, calibration: FsrCalibration, seed: int, cos
             observe(base, loop, step, iou, policy)
         if perceive is not None:  # the policy sees the tracker's [IoU, d_min], not the truth
             iou, info = perceive.step(info)
-        alpha = np.asarray(policy.act(_context(info, step.intent.features, iou)), dtype=float)
+        alpha = np.asarray(policy.act(_context(info, step.intent.features, iou, window, base)), dtype=float)
     a = log.arrays()
     if perceive is not None:
         a["perceived_safety"] = perceive.log()[1:]  # per step: IoU, d_min, x, y, yaw, lost
@@ -111,7 +115,7 @@ def run_trial(env, operator, policy, calibration: FsrCalibration, seed: int, cos
     )
 
 
-def _context(info: dict, features: np.ndarray, iou: float) -> AuthorityContext:
+def _context(info: dict, features: np.ndarray, iou: float, window: FrameHistory | None = None, env=None) -> AuthorityContext:
     return AuthorityContext(
         time_s=info["time_s"],
         goal_distance_mm=info["goal_distance_mm"],
@@ -119,4 +123,5 @@ def _context(info: dict, features: np.ndarray, iou: float) -> AuthorityContext:
         tips_mm=info["tips"],
         intent_features=features,
         safety=np.array([iou, info["wall_distance_mm"]]),
+        frames=None if window is None else window.push(env),
     )

@@ -81,3 +81,25 @@ def test_training_reduces_the_loss_and_resumes(data, tmp_path):
     assert all(np.isfinite(m[a][k]) for a in "LR" for k in ("mae", "rmse", "r2", "smoothness"))
     assert m["L"]["mae"] < 0.15  # α_L is a visible ramp: learnt within a few epochs
     assert alpha_plot(scored, tmp_path / "alpha.png").stat().st_size > 1000
+
+
+def test_random_shift_moves_whole_windows():
+    import torch
+
+    from bicast_sim.network.train import random_shift
+
+    x = torch.rand(3, 4, 3, 12, 12)
+    assert random_shift(x, 0, torch.Generator()) is x
+    y = random_shift(x, 2, torch.Generator().manual_seed(1))
+    assert y.shape == x.shape
+    for b in range(3):  # each window is a crop of its edge-padded self, the same for all its frames
+        padded = torch.nn.functional.pad(
+            x[b].reshape(1, 12, 12, 12), (2, 2, 2, 2), mode="replicate"
+        )[0]
+        hits = [
+            (dy, dx)
+            for dy in range(5)
+            for dx in range(5)
+            if torch.equal(padded[:, dy : dy + 12, dx : dx + 12], y[b].reshape(12, 12, 12))
+        ]
+        assert len(hits) == 1

@@ -46,8 +46,6 @@ def test_worker_count_and_resume_give_identical_results(study, tmp_path):
 
 
 def test_bad_requests_are_refused(tmp_path, capsys):
-    assert main(["benchmark", "--condition", "bicast", "--out", str(tmp_path / "a")]) == 2
-    assert "unavailable" in capsys.readouterr().err
     assert main(["benchmark", "--condition", "magic", "--out", str(tmp_path / "b")]) == 2
     assert "unknown condition" in capsys.readouterr().err
     assert main(["benchmark", "--condition", "fixed", "--task", "Q", "--out", str(tmp_path / "c")]) == 2
