@@ -21,9 +21,9 @@ Per frame (control step, 30 Hz) it holds what an authority policy sees online an
 Labels come from ``authority.oracle`` (``annotation_factors`` with the geometric IoU, ``annotate``
 with a per-episode seeded generator), independent of the authority that drove the episode (see
 ``datasets.episodes`` for the driving authorities). Split as the paper: tasks A and C train; task B
-episodes divided into val and test, 0.7 / 0.15 / 0.15 of the frames (each share is filled with whole
-episodes, so it overshoots by less than one episode); ``meta/info.json`` ``splits`` gives each split's
-episode range.
+episodes divided into val and test, 0.7 / 0.15 / 0.15 of the frames (each share filled with whole
+episodes, the last one cut where the share is full: ``truncated`` in its episode entry, its last frame
+``next.done``); ``meta/info.json`` ``splits`` gives each split's episode range.
 
 Files (LeRobot v3.0): ``meta/info.json`` (written last: its presence marks the dataset complete; its
 ``bicast`` entry holds the format version, the build settings and every file's SHA-256),
@@ -225,10 +225,23 @@ def _order(selected: dict[str, list[str]]) -> list[tuple[str, str]]:
     return [(k, "train") for k in train] + [(k, "val") for k in selected["B/val"]] + [(k, "test") for k in selected["B/test"]]
 
 
+def _kept_frames(selected: dict[str, list[str]], manifest: BuildManifest, budgets: dict[str, int]) -> dict[str, int]:
+    """Frames kept per episode: whole episodes, the last of each stream cut at the stream's budget
+    (so the dataset has exactly the frames asked for; its ``truncated`` flag says so)."""
+    keep = {}
+    for stream, keys in selected.items():
+        left = budgets[stream]
+        for key in keys:
+            keep[key] = min(manifest.shards[key]["count"], left)
+            left -= keep[key]
+    return keep
+
+
 def _finalize(root: Path, manifest: BuildManifest, settings: AuthorityBuildSettings, selected, build_seconds: float) -> dict:
     import pyarrow as pa
 
     order = _order(selected)
+    keep = _kept_frames(selected, manifest, settings.budgets())
     columns: dict[str, list] = {k: [] for k in (*NUMERIC, "timestamp", "frame_index", "episode_index", "index", "task_index", "next.done")}
     episodes, videos, full_videos = [], [], []
     index = 0
@@ -239,6 +252,8 @@ def _finalize(root: Path, manifest: BuildManifest, settings: AuthorityBuildSetti
         n = len(arrays["frames"])
         if n != entry["count"]:
             raise DatasetError(f"shard {manifest.shard_path(key)} holds {n} frames, the manifest says {entry['count']}; delete it to redo that episode")
+        n = keep[key]
+        arrays = {k: v[:n] for k, v in arrays.items()}
         videos.append(arrays["frames"])
         if settings.full_size is not None:
             full_videos.append(arrays["full"])
@@ -254,7 +269,7 @@ def _finalize(root: Path, manifest: BuildManifest, settings: AuthorityBuildSetti
             "episode_index": episode_index, "key": key, "task": entry["task"], "split": split, "length": n,
             "from": index, "to": index + n, "driver": entry["driver"], "participant": entry["participant"],
             "trial_index": entry["trial_index"], "success": entry["success"], "collisions": entry["collisions"],
-            "sim_duration_s": entry["duration_s"],
+            "sim_duration_s": entry["duration_s"], "truncated": n < entry["count"],
         })
         index += n
     total = index

@@ -5,7 +5,7 @@ the YOLO segmentation format (Ultralytics).
 
 Frames come from seeded shared-control episodes of tasks A, B and C (``datasets.episodes``, the same
 varied authorities as the authority dataset), every other control step, a third of the images per
-task. Each image (PNG, lossless, ``width`` × ``height``, default 800 × 600) has a label file with one
+task (whole episodes, the last of each task cut where its share is full: exactly ``images``). Each image (PNG, lossless, ``width`` × ``height``, default 800 × 600) has a label file with one
 line per instance, ``class x1 y1 x2 y2 ...`` in coordinates normalised by the image width and height:
 
 | class | instance | mask |
@@ -254,15 +254,20 @@ def _report(root: Path, meta: dict, seconds: float, resumed: int) -> TrackingRep
 
 def _finalize(root: Path, manifest: BuildManifest, settings: TrackingBuildSettings, selected, build_seconds: float) -> dict:
     images, episodes = [], []
+    budgets = settings.budgets()
     for task in TASKS:
+        taken = 0
         for key in selected[task]:
             shard = manifest.shard_path(key)
             try:
                 content = json.loads((shard / "images.json").read_text())
             except (OSError, json.JSONDecodeError) as exc:
                 raise DatasetError(f"shard {shard} is damaged ({exc}); delete it to redo that episode") from None
-            episodes.append({"key": key, **content["episode"], "images": len(content["images"])})
-            for im in content["images"]:
+            # Whole episodes; the last one of a task is cut where the task's share is full.
+            kept = content["images"][: budgets[task] - taken]
+            taken += len(kept)
+            episodes.append({"key": key, **content["episode"], "images": len(kept), "truncated": len(kept) < len(content["images"])})
+            for im in kept:
                 images.append({**im, "_shard": shard})
     # Seeded 8:1:1 split of all images.
     n = len(images)
