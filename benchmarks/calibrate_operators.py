@@ -115,6 +115,9 @@ def main() -> int:
         result = evaluate(replace(base, **values), args.seed, workers=args.workers)
         _print(result, f"trial {trial.number} {values}")
         history.append({"params": values, "result": result, "objective": objective(result)})
+        if args.out:  # one line per evaluation as it finishes, so an interrupted search keeps them
+            with open(args.out + ".jsonl", "a") as f:
+                f.write(json.dumps(history[-1]) + "\n")
         return objective(result)
 
     study = optuna.create_study(direction="minimize", sampler=optuna.samplers.TPESampler(seed=args.seed))

@@ -43,6 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from bicast_sim.control.haptics import HapticConfig
 from bicast_sim.operators.population import OperatorParams
 from bicast_sim.phantom.geometry import Route
 from bicast_sim.physics.config import TwinConfig
@@ -51,7 +52,8 @@ log = logging.getLogger(__name__)
 
 CAMERA_HZ = 30.0  # microscope camera frame rate
 TREMOR_BANDWIDTH_HZ = 2.0  # width of the tremor resonance (free parameter)
-IMPEDANCE_SUBSTEPS = 8  # integration substeps of the hand model per control step
+IMPEDANCE_SUBSTEPS = 8  # least integration substeps of the hand model per control step
+DEVICE_PEAK_FORCE_N = HapticConfig().force_limit_N  # the haptic device's peak force (N)
 ROUTE_TAPER_MM = 2.0  # the remembered route's offset fades to zero this close to start and target
 ROUTE_WAVELENGTHS_MM = (5.0, 20.0)  # range of the remembered route's offset wavelengths
 MIN_ROBOT_COMMAND_MM_S = 0.1  # u_robot slower than this expresses no direction
@@ -404,8 +406,11 @@ class SyntheticOperator:
         stiffness = p.hand_stiffness_N_m * (1.0 + p.stiffness_per_grip * ratio)
         damping = p.hand_damping_Ns_m * np.sqrt(stiffness / p.hand_stiffness_N_m)
         offset_before = self._hand_x.copy()
-        h = dt / IMPEDANCE_SUBSTEPS
-        for _ in range(IMPEDANCE_SUBSTEPS):
+        # semi-implicit Euler, substeps fine enough for the stiffest, most damped hand this step
+        rate = float(np.max(np.sqrt(stiffness / p.hand_mass_kg) + damping / p.hand_mass_kg))
+        substeps = max(IMPEDANCE_SUBSTEPS, math.ceil(dt * rate / 0.25))
+        h = dt / substeps
+        for _ in range(substeps):
             acc = (
                 obs.haptic_force_N
                 - damping[:, None] * self._hand_v
@@ -442,10 +447,12 @@ class SyntheticOperator:
             2 * kg
         ) * p.grip_drift_N * self.rng.normal(size=2)
         repulsion = obs.haptic_force_N if obs.haptic_repulsion_N is None else obs.haptic_repulsion_N
+        # the hand feels at most what the device renders (its peak force), however deep the wall
+        cue_N = np.minimum(np.linalg.norm(repulsion, axis=1), DEVICE_PEAK_FORCE_N)
         target = (
             p.grip_baseline_N
             + self._grip_drift
-            + p.grip_wall_gain * np.linalg.norm(repulsion, axis=1)
+            + p.grip_wall_gain * cue_N
         )
         squeeze = (self._disagree_s >= p.disagreement_s - 1e-9) | bool(obs.decision_point)
         target = np.where(squeeze, np.maximum(target, p.override_grip_N), target)

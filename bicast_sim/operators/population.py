@@ -120,7 +120,7 @@ class OperatorParams:
     # perception
     visual_delay_s: float = 0.2
     position_noise_mm: float = 0.02
-    route_offset_mm: float = 0.25
+    route_offset_mm: float = 0.15  # calibrated (manual condition), see below
     # intermittent control
     deadzone_mm: float = 0.1
     refractory_s: float = 0.35
@@ -129,7 +129,7 @@ class OperatorParams:
     correction_gain: float = 0.5
     hold_error_mm: float = 0.5
     # speed
-    speed_per_width_1_s: float = 0.4
+    speed_per_width_1_s: float = 0.36  # calibrated (manual condition), see below
     max_speed_mm_s: float = 2.0
     curvature_ref_mm: float = 4.0
     # recovery
@@ -167,6 +167,11 @@ class OperatorParams:
     # learning
     learning_trials: float = 3.0
     learning_gap: float = 0.3
+
+    # Calibration (HUMAN_MODEL_NOTES.md: on the manual condition only): speed_per_width_1_s and
+    # route_offset_mm were set by ``python benchmarks/calibrate_operators.py`` against the paper's
+    # manual average speed (0.088 cm/s) and contact count (2.24), from 0.4 and 0.25; the sweep and
+    # its numbers are in the README. The other free parameters keep their nominal values.
 
     def __post_init__(self) -> None:
         positive = (

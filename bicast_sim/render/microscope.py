@@ -15,6 +15,8 @@ so an environment that never renders never opens one, and each vector-env worker
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
 from dataclasses import dataclass
 
 import mujoco
@@ -22,6 +24,15 @@ import numpy as np
 
 from bicast_sim.phantom import PixelCalibration
 from bicast_sim.physics.model import GROUP_COLLISION, GROUP_LID, GROUP_TIPS, MICROSCOPE_CAMERA
+
+def _load_llvm_users_before_gl() -> None:
+    """Import triton (pulled in by torch's CUDA builds, loaded by ``torchvision.ops``) before the
+    first GL context. Mesa's software renderer (llvmpipe) loads its own LLVM; triton's bundled LLVM
+    then crashes in its static initialisers if it is loaded second (a segfault in
+    ``llvm::DebugCounter``, reproduced here with torch 2.14.1 and Mesa 22). Loaded first, both work."""
+    if importlib.util.find_spec("triton") is not None:
+        importlib.import_module("triton")
+
 
 # Beyond the lumen's bounding box the field of view shows this much wall (mm).
 FIELD_MARGIN_MM = 2.0
@@ -87,6 +98,7 @@ class Microscope:
     @property
     def renderer(self) -> mujoco.Renderer:
         if self._renderer is None:
+            _load_llvm_users_before_gl()
             self._renderer = mujoco.Renderer(self.twin.model, self.height_px, self.width_px)
         return self._renderer
 

@@ -266,3 +266,19 @@ def test_a_robot_stuck_off_the_route_makes_the_operator_back_off_and_retry():
     # the tips are now pulled back towards the backed-off reference
     free = SyntheticOperator(params, straight_route(), CONFIG, DT)
     assert free.retries == 0
+
+
+def test_a_deep_wall_push_keeps_grip_and_hand_bounded():
+    """The repulsion grows without bound inside a wall; the hand feels at most the device's peak
+    force, so grip, hand stiffness and the command stay finite and bounded."""
+    params = OperatorParams(**QUIET)
+    op, stand = at_start(params)
+    for _ in range(90):
+        obs = OperatorObservation(
+            time_s=stand.time_s, robot_pose=stand.pose, tips_mm=stand.tips,
+            haptic_force_N=np.tile([3.3, 0.0], (2, 1)), haptic_repulsion_N=np.tile([1e4, 0.0], (2, 1)),
+        )  # fmt: skip
+        a = op.act(obs)
+        stand.step(a.u_human)
+    assert np.all(np.isfinite(a.u_human)) and np.all(np.abs(a.u_human) <= CONFIG.manipulator.speed_limit_mm_s)
+    assert np.all(a.grip_force_N <= params.grip_baseline_N + params.grip_wall_gain * 3.3 + 1e-6)

@@ -87,3 +87,21 @@ def test_render_episode_writes_a_complete_mp4(tmp_path):
         render_episode(env, bad, tmp_path / "b.mp4")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.mp4"]
     env.close()
+
+
+def test_torchvision_imports_after_rendering():
+    """Mesa's llvmpipe and triton's bundled LLVM: loading triton after the first GL context used to
+    segfault the process (torchvision.ops imports it); the microscope loads it first."""
+    import subprocess
+    import sys
+
+    code = (
+        "from bicast_sim.env import NavigateEnv\n"
+        "from bicast_sim.render.microscope import Microscope\n"
+        "env = NavigateEnv(task='A'); env.reset(seed=0)\n"
+        "assert Microscope(env.twin, 32, 32).rgb().shape == (32, 32, 3)\n"
+        "import torchvision.ops\n"
+        "print('ok')\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0 and done.stdout.strip() == "ok", (done.returncode, done.stderr[-2000:])
