@@ -23,7 +23,8 @@ with a per-episode seeded generator), independent of the authority that drove th
 ``datasets.episodes`` for the driving authorities). Split as the paper: tasks A and C train; task B
 episodes divided into val and test, 0.7 / 0.15 / 0.15 of the frames (each share filled with whole
 episodes, the last one cut where the share is full: ``truncated`` in its episode entry, its last frame
-``next.done``); ``meta/info.json`` ``splits`` gives each split's episode range.
+``next.done``; a share within 30 frames of full starts no new episode, so the total can fall short of
+``frames`` by up to 30 per share); ``meta/info.json`` ``splits`` gives each split's episode range.
 
 Files (LeRobot v3.0): ``meta/info.json`` (written last: its presence marks the dataset complete; its
 ``bicast`` entry holds the format version, the build settings and every file's SHA-256),
@@ -73,6 +74,8 @@ TASK_TEXT = {
 # paper's split by task, ≈ 0.7 / 0.15 / 0.15 of the frames).
 STREAM_SHARE = {"A": 0.35, "C": 0.35, "B/val": 0.15, "B/test": 0.15}
 STREAM_SPLIT = {"A": "train", "C": "train", "B/val": "val", "B/test": "test"}
+# A stream this close to its share (frames, 1 s) is full: no episode is started for a few frames.
+SLACK_FRAMES = 30
 DATA_FILE = "data/chunk-000/file-000.parquet"
 EPISODES_FILE = "meta/episodes/chunk-000/file-000.parquet"
 TASKS_FILE = "meta/tasks.parquet"
@@ -206,6 +209,7 @@ def build_authority_dataset(root, settings: AuthorityBuildSettings = AuthorityBu
         (settings.image_size, None if settings.full_size is None else tuple(settings.full_size)),
         workers=workers,
         progress=progress,
+        slack=SLACK_FRAMES,
     )
     info = _finalize(root, manifest, settings, selected, build_seconds=time.perf_counter() - start)
     manifest.remove()
@@ -558,9 +562,11 @@ class AuthorityWindows:
             raise IndexError(f"index {i} out of range for {len(self)} windows")
         g = int(self.indices[i])
         past, ahead, valid = self.window_indices(g)
-        frames = np.asarray(self.frames[past])  # (f, H, W, 3) uint8
+        # (f, H, W, 3) uint8 -> (f, 3, H, W) float32 in numpy: small torch ops here would pay torch's
+        # intra-op threading on every item (12x slower on 2 busy cores).
+        frames = np.asarray(self.frames[past]).transpose(0, 3, 1, 2).astype(np.float32) * np.float32(1.0 / 255.0)
         return {
-            "frames": torch.from_numpy(frames).permute(0, 3, 1, 2).float().div_(255.0),
+            "frames": torch.from_numpy(frames),
             "fsr": torch.from_numpy(self.fsr[past]),
             "safety": torch.from_numpy(self.safety[past]),
             "state": torch.from_numpy(self.state[past]),

@@ -233,6 +233,7 @@ def run_shards(
     progress=None,
     default_count: int = 300,
     min_shards: dict[str, int] | None = None,
+    slack: int = 0,
 ) -> dict[str, list[str]]:
     """Produce shards until each task's shards, taken in order k = 0, 1, ..., add up to its budget.
 
@@ -242,7 +243,8 @@ def run_shards(
     its spec, and the selection is the shortest prefix per task that reaches the budget, so the result
     does not depend on ``workers`` or on interruptions; with ``workers > 1`` up to that many shards run
     at once in spawned processes (a few beyond the prefix may be computed and left unused). A task
-    takes at least ``min_shards[task]`` shards (default 1).
+    takes at least ``min_shards[task]`` shards (default 1); a task within ``slack`` units of its budget
+    counts as full (no new episode is started for a handful of frames).
     ``progress(n)`` is called after each finished shard with the increase of the budget covered (it sums
 to the total budget, shards beyond the budgets not counted). Returns the selected keys per task.
     """
@@ -257,7 +259,7 @@ to the total budget, shards beyond the budgets not counted). Returns the selecte
     def walk(task: str, submit=None) -> tuple[bool, list[str]]:
         total, k, keys = 0.0, 0, []
         flying = {s.key for s in in_flight.values()}
-        while total < budgets[task] or k < min_shards.get(task, 1):
+        while total < budgets[task] - slack or k < min_shards.get(task, 1):
             spec = make_spec(task, k)
             if spec.key in known:
                 total += known[spec.key]["count"]
@@ -286,10 +288,10 @@ to the total budget, shards beyond the budgets not counted). Returns the selecte
         total = 0
         for task in budgets:
             s, k = 0, 0
-            while s < budgets[task] and (key := make_spec(task, k).key) in known:
+            while s < budgets[task] - slack and (key := make_spec(task, k).key) in known:
                 s += known[key]["count"]
                 k += 1
-            total += min(s, budgets[task])
+            total += budgets[task] if s >= budgets[task] - slack else s
         return total
 
     def finish(spec, filename: str, info: dict) -> None:
