@@ -7,7 +7,8 @@ The safety IoU comes from the geometric occlusion estimate (``render.occlusion``
 visible footprint against its silhouette, so trials run without rendering. With
 ``perception="tracker"`` the policy's safety stream [IoU, d_min] comes instead from the RGB tracker
 (``perception.online.TrackerPerception``: the microscope rendered every step, the robot tracked, d_min
-from the tracked pose); the log keeps the true values and adds ``perceived_safety``.
+from the tracked pose) for policies that read it (``uses_occlusion``); the log keeps the true values
+and adds ``perceived_safety``.
 """
 
 from __future__ import annotations
@@ -68,7 +69,9 @@ def run_trial(env, operator, policy, calibration: FsrCalibration, seed: int, cos
     if perception not in ("truth", "tracker"):
         raise ValueError(f"perception must be 'truth' or 'tracker', got {perception!r}")
     perceive = None
-    if perception == "tracker":
+    # Only policies that read the safety stream (``uses_occlusion``) get it from the tracker: it renders
+    # and tracks every step (~0.1 s a step on this CPU), and manual, fixed or discrete ignore it.
+    if perception == "tracker" and needs_iou:
         from bicast_sim.perception.online import TrackerPerception
 
         perceive = TrackerPerception(base)
