@@ -101,7 +101,7 @@ def main() -> None:
         )
     lines += [
         "",
-        f"Best validation loss {best['val_loss']:.5f} (epoch {best['epoch']}); curves in `{run}/log.csv` (not shipped).",
+        f"Best validation loss {best['val_loss']:.5f} (epoch {best['epoch']}); curves in `{run}/log.csv` (copy it to benchmarks/results/ to keep it).",
         "",
         "## Limits",
         (
