@@ -161,26 +161,32 @@ class RobotTracker:
         r0, r1 = int(max(0, c[1] - r)), int(min(h, c[1] + r + 1))
         return slice(r0, r1), slice(c0, c1), (c0, r0)
 
-    def register(self, rgb: np.ndarray, heading_hint: float | None = None) -> TrackResult:
-        """Find the robot anywhere in the frame by its geometry (a new track)."""
-        self.reset()
-        seg = segment(rgb, self.mm_per_px)
+    def _component_starts(self, seg: Segmentation, offset) -> list[np.ndarray]:
+        """Start poses from the robot-mask components of plausible area: centroid and principal axis
+        (and the axis turned a quarter, for a component cut short by an occluder)."""
         n, labels, stats, centroids = cv2.connectedComponentsWithStats(seg.robot.astype(np.uint8), connectivity=8)
         area_px = self.area_mm2 / self.mm_per_px**2
-        best = None
+        starts = []
         for i in range(1, n):
             if stats[i, cv2.CC_STAT_AREA] < 0.15 * area_px or stats[i, cv2.CC_STAT_AREA] > 3.0 * area_px:
                 continue
             ys, xs = np.nonzero(labels == i)
-            cov = np.cov(np.vstack([xs, ys]).astype(float))
-            evals, evecs = np.linalg.eigh(cov)
+            evals, evecs = np.linalg.eigh(np.cov(np.vstack([xs, ys]).astype(float)))
             ax = evecs[:, 1]
             theta = math.atan2(-ax[1], ax[0])  # rows grow downward: image y is −mm y
-            centre = self.calibration.to_mm(np.array([centroids[i][0] + 0.5, centroids[i][1] + 0.5]))
-            for start_theta in (theta, theta + math.pi / 2):
-                pose, score, visible = self._search(np.array([*centre, start_theta]), seg, (0, 0), 1.0, 45.0)
-                if best is None or score > best[1]:
-                    best = (pose, score, visible)
+            centre = self.calibration.to_mm(np.array([centroids[i][0] + 0.5 + offset[0], centroids[i][1] + 0.5 + offset[1]]))
+            starts += [np.array([*centre, theta]), np.array([*centre, theta + math.pi / 2])]
+        return starts
+
+    def register(self, rgb: np.ndarray, heading_hint: float | None = None) -> TrackResult:
+        """Find the robot anywhere in the frame by its geometry (a new track)."""
+        self.reset()
+        seg = segment(rgb, self.mm_per_px)
+        best = None
+        for start in self._component_starts(seg, (0, 0)):
+            pose, score, visible = self._search(start, seg, (0, 0), 1.0, 45.0)
+            if best is None or score > best[1]:
+                best = (pose, score, visible)
         if best is None or best[1] < self.lost_score:
             return self._result(rgb, None, 0.0, 0.0, "lost", seg)
         pose = best[0].copy()
@@ -196,10 +202,12 @@ class RobotTracker:
         rows, cols, offset = self._roi(rgb.shape, predicted)
         seg = segment(rgb[rows, cols], self.mm_per_px)
         pose, score, visible = self._search(predicted, seg, offset, self.search_mm, self.search_deg)
-        if score < self.recheck_score:  # a fast move or a local optimum: search wider once
-            wide = self._search(predicted, seg, offset, 3.0 * self.search_mm, 3.0 * self.search_deg)
-            if wide[1] > score:
-                pose, score, visible = wide
+        if score < self.recheck_score:  # a fast move or a local optimum: search wider, and from the
+            # robot-mask components in the region (registration's starts)
+            for start in [predicted, *self._component_starts(seg, offset)]:
+                wide = self._search(start, seg, offset, 3.0 * self.search_mm, 3.0 * self.search_deg)
+                if wide[1] > score:
+                    pose, score, visible = wide
         status = "tracked"
         if visible < self.min_visible:
             pose, status = predicted, "occluded"
