@@ -6,8 +6,9 @@
 Drives task C with the route follower's commands, renders the policy camera (224 × 224) after each
 step into the f-frame window exactly as a trial does, and times ``BicastPolicy.act`` (one new frame
 through the backbone, the cached window through the fusion Transformer, the temporal ensembling) for
-1 and 2 torch threads; the rendering is timed apart. Results: median, p90 and max in ms, and the share
-of steps within the 10 ms budget. Writes benchmarks/results/bicast_policy_speed.json.
+1 and 2 torch threads, as wall time and as the process's CPU time (the cost of a step whatever else
+shares the cores); the rendering is timed apart. Results: median, p90 and max in ms, and the share
+of steps within the 10 ms budget, with the 1-minute load average. Writes benchmarks/results/bicast_policy_speed.json.
 """
 
 from __future__ import annotations
@@ -68,6 +69,7 @@ def main() -> None:
             break
     result = {
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores (shared)",
+        "load_average_1min": os.getloadavg()[0],
         "steps": len(contexts),
         "render_224_ms": _stats(render_ms),
     }
@@ -77,13 +79,16 @@ def main() -> None:
         for c in contexts[:20]:  # warm-up
             policy.act(c)
         policy.reset()
-        times = []
+        times, cpu = [], []
         for c in contexts:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             alpha = policy.act(c)
             times.append(1e3 * (time.perf_counter() - t0))
+            cpu.append(1e3 * (time.process_time() - c0))
             assert alpha.shape == (2,) and np.all(alpha <= 0.9)
         result[f"act_ms_threads{threads}"] = _stats(times)
+        # CPU time of the process per act: what the step costs, whatever else shares the cores
+        result[f"act_cpu_ms_threads{threads}"] = _stats(cpu)
         result["checkpoint"] = policy.checkpoint
     print(json.dumps(result, indent=2))
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
