@@ -5,8 +5,7 @@ the YOLO segmentation format (Ultralytics).
 
 Frames come from seeded shared-control episodes of tasks A, B and C (``datasets.episodes``, the same
 varied authorities as the authority dataset), every other control step, a third of the images per
-task (whole episodes, the last of each task cut where its share is full; a task within 10 images of
-its share starts no new episode, so a few images fewer are possible). Each image (PNG, lossless, ``width`` × ``height``, default 800 × 600) has a label file with one
+task (whole episodes, the last of each task cut where its share is full: exactly ``images``). Each image (PNG, lossless, ``width`` × ``height``, default 800 × 600) has a label file with one
 line per instance, ``class x1 y1 x2 y2 ...`` in coordinates normalised by the image width and height:
 
 | class | instance | mask |
@@ -241,7 +240,6 @@ def build_tracking_dataset(root, settings: TrackingBuildSettings = TrackingBuild
         workers=workers,
         progress=progress,
         default_count=150,
-        slack=10,  # a task within 10 images of its share starts no new episode
     )
     meta = _finalize(root, manifest, settings, selected, time.perf_counter() - start)
     manifest.remove()

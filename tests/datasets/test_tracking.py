@@ -38,7 +38,7 @@ def test_layout_and_split(tiny):
     for line in ("train: images/train", "val: images/val", "test: images/test", "0: robot", "1: tip"):
         assert line in text
     n = report.images
-    assert n == len(meta["images"]) and TINY.images - 3 * 10 <= n <= TINY.images
+    assert n == len(meta["images"]) == TINY.images
     counts = report.split_images
     assert counts["val"] == round(0.1 * n) and counts["test"] == round(0.1 * n) and sum(counts.values()) == n
     assert {im["task"] for im in meta["images"]} == {"A", "B", "C"}
