@@ -127,6 +127,7 @@ PAPER_ABLATION = {
     "Vision + FSR": (0.0609, 0.0985, 0.7926),
     "Vision + FSR + Safety": (0.0311, 0.0370, 0.9673),
     "λ_s = 0": (0.0541, 0.0639, 0.9358),
+    "λ_s = 0.1": (0.0311, 0.0370, 0.9673),
     "C = 1": (0.0530, 0.1339, 0.9417),
     "C = 5": (0.0311, 0.0370, 0.9673),
     "C = 10": (0.0393, 0.1465, 0.8673),
@@ -307,6 +308,14 @@ def tables(records: dict, args) -> str:
                 + " | ".join(_fmt(x) for x in paper)
                 + f" | {a['train_items']} × {a['epochs']} | {a['seeds']} |"
             )
+    if "full" in by_name:
+        s0 = next((r for r in by_name["full"] if r["seed"] == 0), None)
+        if s0 is not None:
+            mae, r2 = (np.mean([s0["ensembled"][a][k] for a in "LR"]) for k in ("mae", "r2"))
+            lines += [
+                "",
+                f"Rows with one seed ran seed 0 only; the full model's seed-0 run alone: MAE {mae:.4f}, R² {r2:.4f}.",
+            ]
     lines += [
         "",
         "Ablation values are the means of the two arms (the paper gives one value per configuration).",
