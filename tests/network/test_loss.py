@@ -30,8 +30,8 @@ def test_l1_mean_and_sum():
     with torch.no_grad():
         layer.weight.copy_(torch.tensor([[1.0, -2.0]]))
         layer.bias.fill_(-3.0)
-    assert float(l1_penalty(layer, "sum")) == pytest.approx(6.0)
-    assert float(l1_penalty(layer, "mean")) == pytest.approx(2.0)
+    assert float(l1_penalty(layer, "sum").detach()) == pytest.approx(6.0)
+    assert float(l1_penalty(layer, "mean").detach()) == pytest.approx(2.0)
 
 
 def test_total_combines_the_terms():
