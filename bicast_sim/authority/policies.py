@@ -47,6 +47,20 @@ class AuthorityContext:
     frames: np.ndarray | None = None
     extra: dict = field(default_factory=dict)
 
+    @classmethod
+    def from_info(cls, info: dict, features: np.ndarray, iou: float, frames: np.ndarray | None = None) -> "AuthorityContext":
+        """The context of a control step from the env's ``info``, the intent features and the IoU
+        (the study's trials and the authority dataset build it the same way)."""
+        return cls(
+            time_s=info["time_s"],
+            goal_distance_mm=info["goal_distance_mm"],
+            robot_pose=info["robot_pose"],
+            tips_mm=info["tips"],
+            intent_features=features,
+            safety=np.array([iou, info["wall_distance_mm"]]),
+            frames=frames,
+        )
+
 
 @runtime_checkable
 class AuthorityPolicy(Protocol):

@@ -102,15 +102,7 @@ def context_of(info: dict, features: np.ndarray, iou: float, frames=None):
     """The ``AuthorityContext`` of a frame, built as ``study.trial`` builds it."""
     from bicast_sim.authority import AuthorityContext
 
-    return AuthorityContext(
-        time_s=info["time_s"],
-        goal_distance_mm=info["goal_distance_mm"],
-        robot_pose=info["robot_pose"],
-        tips_mm=info["tips"],
-        intent_features=features,
-        safety=np.array([iou, info["wall_distance_mm"]]),
-        frames=frames,
-    )
+    return AuthorityContext.from_info(info, features, iou, frames)
 
 
 def run_episode(spec: EpisodeSpec, on_frame: Callable[[FrameState], None], env_kwargs: dict | None = None) -> dict:

@@ -119,12 +119,4 @@ def run_trial(env, operator, policy, calibration: FsrCalibration, seed: int, cos
 
 
 def _context(info: dict, features: np.ndarray, iou: float, window: FrameHistory | None = None, env=None) -> AuthorityContext:
-    return AuthorityContext(
-        time_s=info["time_s"],
-        goal_distance_mm=info["goal_distance_mm"],
-        robot_pose=info["robot_pose"],
-        tips_mm=info["tips"],
-        intent_features=features,
-        safety=np.array([iou, info["wall_distance_mm"]]),
-        frames=None if window is None else window.push(env),
-    )
+    return AuthorityContext.from_info(info, features, iou, None if window is None else window.push(env))
