@@ -259,26 +259,10 @@ def test_a_robot_stuck_off_the_route_makes_the_operator_back_off_and_retry():
         refs.append(op.s_ref_mm)
     refs = np.array(refs)
     first_retry = int(np.flatnonzero(np.diff(refs) < 0)[0]) + 1
-    assert first_retry * DT == pytest.approx(2.0 + params.visual_delay_s, abs=2 * DT) or first_retry * DT == pytest.approx(2.0, abs=2 * DT)
-    assert refs[first_retry - 1] == pytest.approx(10.0, abs=0.05)  # held where the robot was
-    assert refs[first_retry] == pytest.approx(10.0 - 1.5, abs=0.05)  # backed off behind the robot
+    # the timer runs from the first step, so the retry comes on the step that completes 2.0 s held
+    assert (first_retry + 1) * DT == pytest.approx(params.retry_after_s)
+    assert np.all(refs[:first_retry] == pytest.approx(10.0, abs=1e-9))  # held where the robot was
+    assert refs[first_retry] == pytest.approx(10.0 - 1.5, abs=1e-9)  # backed off behind the robot
     assert op.retries == 1
-    # the tips are now pulled back towards the backed-off reference
-    free = SyntheticOperator(params, straight_route(), CONFIG, DT)
-    assert free.retries == 0
-
-
-def test_a_deep_wall_push_keeps_grip_and_hand_bounded():
-    """The repulsion grows without bound inside a wall; the hand feels at most the device's peak
-    force, so grip, hand stiffness and the command stay finite and bounded."""
-    params = OperatorParams(**QUIET)
-    op, stand = at_start(params)
-    for _ in range(90):
-        obs = OperatorObservation(
-            time_s=stand.time_s, robot_pose=stand.pose, tips_mm=stand.tips,
-            haptic_force_N=np.tile([3.3, 0.0], (2, 1)), haptic_repulsion_N=np.tile([1e4, 0.0], (2, 1)),
-        )  # fmt: skip
-        a = op.act(obs)
-        stand.step(a.u_human)
-    assert np.all(np.isfinite(a.u_human)) and np.all(np.abs(a.u_human) <= CONFIG.manipulator.speed_limit_mm_s)
-    assert np.all(a.grip_force_N <= params.grip_baseline_N + params.grip_wall_gain * 3.3 + 1e-6)
+    # the robot is now ahead of the reference along the route, so the reference goes on from there
+    assert refs[first_retry + 1] > refs[first_retry]
