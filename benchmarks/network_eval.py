@@ -351,7 +351,13 @@ def main() -> None:
         help="training augmentation: random shifts up to this many px",
     )
     parser.add_argument(
-        "--seeds", type=int, default=1, help="train each experiment with seeds 0 .. N-1"
+        "--seeds", type=int, default=1, help="train each experiment with seeds (first seed) .. N-1"
+    )
+    parser.add_argument(
+        "--first-seed",
+        type=int,
+        default=0,
+        help="start at this seed (to split the seeds between processes; the tables use every seed on disk)",
     )
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
@@ -366,7 +372,7 @@ def main() -> None:
     if args.only:
         names = [n for n in args.only.split(",") if n in EXPERIMENTS]
     data_cache: dict = {}
-    for seed in range(args.seeds):
+    for seed in range(args.first_seed, args.seeds):
         for name in names:
             t0 = time.perf_counter()
             r = run_experiment(name, seed, args, data_cache, out)
