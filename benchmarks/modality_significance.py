@@ -12,6 +12,9 @@ episodes, other operators' trials: nothing in them was seen in training or model
 compares the configurations: per configuration the mean, SD and median over seeds of the mean-of-arms
 R² and MAE; per pair the difference of the means, how many seeds of one beat the median of the other,
 and the two-sided Mann–Whitney U p-value over seeds (the seeds are independent runs, not pairs).
+Then, within each trained model (the same weights, so the seed's luck cancels), the test R² lost
+when its FSR or safety stream is replaced by the training mean, with a Wilcoxon signed-rank test
+over the seeds: whether the model reads the stream and what it is worth to it.
 Results: ``--out`` (Markdown) and the same path with ``.json``.
 """
 
@@ -23,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from scipy.stats import mannwhitneyu
+from scipy.stats import mannwhitneyu, wilcoxon
 
 from bicast_sim.network.checkpoint import load_checkpoint
 from bicast_sim.network.data import Windows, load_windows
@@ -41,9 +44,37 @@ def mean_of_arms(metrics: dict, key: str) -> float:
     return float(np.mean([metrics[arm][key] for arm in "LR"]))
 
 
-def collect(results: Path, runs: Path, heldout: Path | None, cache_dir: str, cache: dict) -> dict:
-    """{variant: [{seed, test: {r2, mae}, heldout: {r2, mae}}]} for every seed with a result on disk."""
+# what can be blanked: (tensor, columns or None for all, the model's stream that must exist)
+BLANKABLE = {"fsr": ("fsr", None, "fsr_mlp"), "safety": ("safety", None, "safety_mlp"), "IoU": ("safety", 0, "safety_mlp"), "d_min": ("safety", 1, "safety_mlp")}
+
+
+def without_stream(data: Windows, model, what: str) -> Windows:
+    """``data`` with one input (``BLANKABLE``) replaced by the model's training-split mean: the same
+    weights, but nothing to read from that input."""
+    field, column, _ = BLANKABLE[what]
+    copy = data.subset(torch.arange(len(data)))
+    mean = getattr(model, f"{field}_mean")
+    if column is None:
+        getattr(copy, field)[:] = mean
+    else:
+        getattr(copy, field)[..., column] = mean[column]
+    return copy
+
+
+def stream_gains(model, data: Windows) -> dict:
+    """R² (mean of arms) lost when each input the model has is blanked at test time."""
+    base = mean_of_arms(evaluate(model, data)["ensembled"], "r2")
+    return {
+        what: base - mean_of_arms(evaluate(model, without_stream(data, model, what))["ensembled"], "r2")
+        for what, (_, _, stream) in BLANKABLE.items()
+        if getattr(model, stream) is not None
+    }
+
+
+def collect(results: Path, runs: Path, heldout: Path | None, data: Path, cache_dir: str, cache: dict) -> dict:
+    """{variant: [{seed, test: {r2, mae}, heldout: {r2, mae}, gains}]} for every seed with a result on disk."""
     heldout_windows: dict = {}
+    test_windows: dict = {}
     out: dict = {v: [] for v in VARIANTS}
     for variant in VARIANTS:
         for path in sorted(results.glob(f"{variant}_s*.json"), key=lambda p: int(p.stem.rsplit("_s", 1)[1])):
@@ -53,6 +84,15 @@ def collect(results: Path, runs: Path, heldout: Path | None, cache_dir: str, cac
             row["test_arms"] = {arm: record["ensembled"][arm]["r2"] for arm in "LR"}
             key = f"{variant}_s{seed}"
             checkpoint = runs / key / "best.pt"
+            if checkpoint.is_file() and variant != "vision_only":
+                if f"gains/{key}" not in cache:
+                    model, _ = load_checkpoint(checkpoint)
+                    c = model.config
+                    size = (c.image_size, c.window)
+                    if size not in test_windows:
+                        test_windows[size] = load_windows(data, "test", c.window, 10, c.image_size, cache_dir=cache_dir)
+                    cache[f"gains/{key}"] = stream_gains(model.eval(), test_windows[size])
+                row["test_gains"] = cache[f"gains/{key}"]
             if heldout is not None and checkpoint.is_file():
                 if key not in cache:
                     model, _ = load_checkpoint(checkpoint)
@@ -62,13 +102,15 @@ def collect(results: Path, runs: Path, heldout: Path | None, cache_dir: str, cac
                         heldout_windows[size] = concat(
                             [load_windows(heldout, s, c.window, 10, c.image_size, cache_dir=cache_dir) for s in ("val", "test")]
                         )
-                    scored = evaluate(model.eval(), heldout_windows[size])
+                    model.eval()
+                    scored = evaluate(model, heldout_windows[size])
                     cache[key] = {
                         "r2": mean_of_arms(scored["ensembled"], "r2"),
                         "mae": mean_of_arms(scored["ensembled"], "mae"),
                         "arms": {arm: scored["ensembled"][arm]["r2"] for arm in "LR"},
                         "items": scored["items"],
                         "episodes": scored["episodes"],
+                        "gains": stream_gains(model, heldout_windows[size]) if variant != "vision_only" else {},
                     }
                 row["heldout"] = cache[key]
             out[variant].append(row)
@@ -97,6 +139,15 @@ def analyse(rows: dict) -> dict:
             for a, b in PAIRS:
                 if values[a] and values[b]:
                     report["pairs"].setdefault(f"{a} vs {b}", {}).setdefault(where, {})[metric] = compare(values[a], values[b])
+    for where in ("test", "heldout"):
+        for v in ("vision_fsr", "full"):
+            for stream in BLANKABLE:
+                gains = [g[stream] for g in (r.get("test_gains", {}) if where == "test" else r.get("heldout", {}).get("gains", {}) for r in rows[v]) if stream in g]
+                if gains:
+                    entry = summary(gains)
+                    entry["positive"] = f"{sum(g > 0 for g in gains)}/{len(gains)}"
+                    entry["wilcoxon_p"] = float(wilcoxon(gains).pvalue) if len(gains) > 1 else float("nan")
+                    report.setdefault("stream_gains", {}).setdefault(where, {}).setdefault(v, {})[stream] = entry
     return report
 
 
@@ -118,6 +169,18 @@ def markdown(report: dict, rows: dict, args) -> str:
             lines.append(
                 f"| {VARIANTS[a]} vs {VARIANTS[b]} | {where} | {m['r2']['mean_difference']:+.3f} | {m['r2']['above_other_median']} | {m['r2']['mannwhitney_p']:.3f} | {m['mae']['mean_difference']:+.4f} | {m['mae']['mannwhitney_p']:.3f} |"
             )
+    if report.get("stream_gains"):
+        lines += [
+            "",
+            "Within each trained model (same weights), the R² lost when one input (a stream, or one of the two safety metrics) is replaced by its training mean:",
+            "",
+            "| Model | input blanked | where | seeds | R² lost, mean ± SD | median | min – max | seeds losing | Wilcoxon p |",
+            "|---" * 9 + "|",
+        ]
+        for where, by_variant in report["stream_gains"].items():
+            for v, by_stream in by_variant.items():
+                for stream, g in by_stream.items():
+                    lines.append(f"| {VARIANTS[v]} | {stream} | {where} | {g['n']} | {g['mean']:+.3f} ± {g['sd']:.3f} | {g['median']:+.3f} | {g['min']:+.3f} – {g['max']:+.3f} | {g['positive']} | {g['wilcoxon_p']:.3f} |")
     lines += ["", "R² and MAE are the means of the two arms, of the ensembled α against the mean-annotator label."]
     return "\n".join(lines) + "\n"
 
@@ -128,6 +191,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", default="benchmarks/results/network_eval", help="network_eval.py's JSON results")
     parser.add_argument("--runs", default="runs/network_eval", help="network_eval.py's run folders (best.pt)")
+    parser.add_argument("--data", default="data/authority", help="the dataset the models were trained on (its test split)")
     parser.add_argument("--heldout", default=None, help="a second authority build (another --seed) to evaluate on")
     parser.add_argument("--cache-dir", default="runs/cache")
     parser.add_argument("--out", default="benchmarks/results/modality_significance.md")
@@ -137,16 +201,16 @@ def main() -> None:
     out = Path(args.out)
     cache_path = out.with_suffix(".json")
     saved = json.loads(cache_path.read_text()) if cache_path.is_file() else {}
-    # held-out scores are reused only for the same held-out build (delete the JSON after retraining)
-    cache = saved.get("heldout_cache", {}) if args.heldout and saved.get("heldout") == args.heldout else {}
-    rows = collect(Path(args.results), Path(args.runs), Path(args.heldout) if args.heldout else None, args.cache_dir, cache)
+    # scores of checkpoints are reused only for the same datasets (delete the JSON after retraining)
+    cache = saved.get("heldout_cache", {}) if saved.get("heldout") == args.heldout and saved.get("data") == args.data else {}
+    rows = collect(Path(args.results), Path(args.runs), Path(args.heldout) if args.heldout else None, Path(args.data), args.cache_dir, cache)
     report = analyse(rows)
     text = markdown(report, rows, args)
     print(text)
     tmp = out.with_name(out.name + ".partial")
     tmp.write_text(text)
     tmp.replace(out)
-    cache_path.write_text(json.dumps({"report": report, "rows": rows, "heldout_cache": cache, "heldout": args.heldout}, indent=2))
+    cache_path.write_text(json.dumps({"report": report, "rows": rows, "heldout_cache": cache, "heldout": args.heldout, "data": args.data}, indent=2))
 
 
 if __name__ == "__main__":
