@@ -71,6 +71,14 @@ def stream_gains(model, data: Windows) -> dict:
     }
 
 
+def windows_for(model, store: dict, load) -> Windows:
+    """The windows at ``model``'s frame size and window length, loaded once per size into ``store``."""
+    c = model.config
+    if (c.image_size, c.window) not in store:
+        store[(c.image_size, c.window)] = load(c)
+    return store[(c.image_size, c.window)]
+
+
 def collect(results: Path, runs: Path, heldout: Path | None, data: Path, cache_dir: str, cache: dict) -> dict:
     """{variant: [{seed, test: {r2, mae}, heldout: {r2, mae}, gains}]} for every seed with a result on disk."""
     heldout_windows: dict = {}
@@ -82,35 +90,32 @@ def collect(results: Path, runs: Path, heldout: Path | None, data: Path, cache_d
             seed = record["seed"]
             row = {"seed": seed, "test": {k: mean_of_arms(record["ensembled"], k) for k in ("r2", "mae")}}
             row["test_arms"] = {arm: record["ensembled"][arm]["r2"] for arm in "LR"}
+            row["test_items"] = record["test_items"]
             key = f"{variant}_s{seed}"
             checkpoint = runs / key / "best.pt"
+            model = None
             if checkpoint.is_file() and variant != "vision_only":
                 if f"gains/{key}" not in cache:
-                    model, _ = load_checkpoint(checkpoint)
-                    c = model.config
-                    size = (c.image_size, c.window)
-                    if size not in test_windows:
-                        test_windows[size] = load_windows(data, "test", c.window, 10, c.image_size, cache_dir=cache_dir)
-                    cache[f"gains/{key}"] = stream_gains(model.eval(), test_windows[size])
+                    model = model or load_checkpoint(checkpoint)[0].eval()
+                    test = windows_for(model, test_windows, lambda c: load_windows(data, "test", c.window, 10, c.image_size, cache_dir=cache_dir))
+                    cache[f"gains/{key}"] = stream_gains(model, test)
                 row["test_gains"] = cache[f"gains/{key}"]
             if heldout is not None and checkpoint.is_file():
                 if key not in cache:
-                    model, _ = load_checkpoint(checkpoint)
-                    c = model.config
-                    size = (c.image_size, c.window)
-                    if size not in heldout_windows:
-                        heldout_windows[size] = concat(
-                            [load_windows(heldout, s, c.window, 10, c.image_size, cache_dir=cache_dir) for s in ("val", "test")]
-                        )
-                    model.eval()
-                    scored = evaluate(model, heldout_windows[size])
+                    model = model or load_checkpoint(checkpoint)[0].eval()
+                    held = windows_for(
+                        model,
+                        heldout_windows,
+                        lambda c: concat([load_windows(heldout, s, c.window, 10, c.image_size, cache_dir=cache_dir) for s in ("val", "test")]),
+                    )
+                    scored = evaluate(model, held)
                     cache[key] = {
                         "r2": mean_of_arms(scored["ensembled"], "r2"),
                         "mae": mean_of_arms(scored["ensembled"], "mae"),
                         "arms": {arm: scored["ensembled"][arm]["r2"] for arm in "LR"},
                         "items": scored["items"],
                         "episodes": scored["episodes"],
-                        "gains": stream_gains(model, heldout_windows[size]) if variant != "vision_only" else {},
+                        "gains": stream_gains(model, held) if variant != "vision_only" else {},
                     }
                 row["heldout"] = cache[key]
             out[variant].append(row)
@@ -154,7 +159,8 @@ def analyse(rows: dict) -> dict:
 def markdown(report: dict, rows: dict, args) -> str:
     lines = ["# Modality ablation over seeds", "", f"Command: `{args.command}`.", ""]
     some = next((r["heldout"] for v in rows.values() for r in v if "heldout" in r), None)
-    where_names = {"test": "test split (task B, 748 windows)", "heldout": "held-out build, task B" + (f" ({some['items']} windows, {some['episodes']} episodes)" if some else "")}
+    test_items = next((r["test_items"] for v in rows.values() for r in v), None)
+    where_names = {"test": f"test split (task B, {test_items} windows)", "heldout": "held-out build, task B" + (f" ({some['items']} windows, {some['episodes']} episodes)" if some else "")}
     lines += ["| Configuration | where | seeds | R² mean ± SD | R² median | R² min – max | MAE mean ± SD |", "|---" * 7 + "|"]
     for where in ("test", "heldout"):
         for v, label in VARIANTS.items():
