@@ -32,8 +32,9 @@ import pyarrow.parquet as pq
 
 from bicast_sim.authority.oracle import ANNOTATORS, annotation_factors
 from bicast_sim.control.blending import ALPHA_MAX_SHARED
-from bicast_sim.datasets.authority import TASKS, open_authority_info
+from bicast_sim.datasets.authority import DATA_FILE, TASKS, open_authority_info, split_episodes
 from bicast_sim.env.tasks import resolve_task
+from bicast_sim.network.evaluate import ARMS, arm_metrics
 
 FACTORS = ("near_goal", "decision", "turn", "occlusion")
 
@@ -48,8 +49,9 @@ def noise_free_label(f: np.ndarray) -> np.ndarray:
 
 
 def r2(y: np.ndarray, yhat: np.ndarray) -> np.ndarray:
-    """Per-column coefficient of determination."""
-    return 1.0 - ((y - yhat) ** 2).sum(0) / ((y - y.mean(0)) ** 2).sum(0)
+    """(L, R) coefficient of determination, as the network evaluation computes it."""
+    metrics = arm_metrics(yhat, y, [])
+    return np.array([metrics[arm]["r2"] for arm in ARMS])
 
 
 def linear_fit_r2(x_train, y_train, x_test, y_test) -> np.ndarray:
@@ -63,11 +65,11 @@ def linear_fit_r2(x_train, y_train, x_test, y_test) -> np.ndarray:
 
 def load(root: Path) -> dict:
     info = open_authority_info(root, checksums=False)
-    table = pq.read_table(root / "data" / "chunk-000" / "file-000.parquet")
+    table = pq.read_table(root / DATA_FILE)
     col = {n: np.asarray(table[n].to_pylist(), dtype=float) for n in ("observation.fsr", "observation.safety", "observation.state", "label.alpha", "task_index", "episode_index")}
     splits = {}
-    for name, rng in info["splits"].items():
-        lo, hi = (int(v) for v in rng.split(":"))
+    for name in info["splits"]:
+        lo, hi = split_episodes(info, name)
         splits[name] = (col["episode_index"] >= lo) & (col["episode_index"] < hi)
     tasks = {k: resolve_task(t) for k, t in enumerate(TASKS)}
     factors = np.array(

@@ -466,6 +466,12 @@ def open_authority_info(root, checksums: bool = True) -> dict:
     return info
 
 
+def split_episodes(info: dict, split: str) -> tuple[int, int]:
+    """The episode range [lo, hi) of ``split`` in a dataset's ``meta/info.json`` (stored as "lo:hi")."""
+    lo, hi = (int(x) for x in info["splits"][split].split(":"))
+    return lo, hi
+
+
 def load_frames(root, image_size: int | None = None, info: dict | None = None) -> np.ndarray:
     """All microscope frames (N, S, S, 3) uint8, decoded from the video once and cached in
     ``root/cache/`` (memory-mapped on later calls); ``image_size`` other than the recorded size is
@@ -540,7 +546,7 @@ class AuthorityWindows:
         self.frame_index = table["frame_index"].to_numpy()
         episodes = self.info["bicast"]["episodes"]
         self.bounds = {e["episode_index"]: (e["from"], e["to"]) for e in episodes}
-        lo, hi = (int(x) for x in self.info["splits"][split].split(":"))
+        lo, hi = split_episodes(self.info, split)
         self.episodes = [e for e in episodes if lo <= e["episode_index"] < hi]
         self.indices = np.concatenate([np.arange(e["from"], e["to"]) for e in self.episodes]) if self.episodes else np.zeros(0, dtype=np.int64)
         self.frames = load_frames(self.root, self.image_size, self.info)

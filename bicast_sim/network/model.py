@@ -204,43 +204,24 @@ class MViTClip(nn.Module):
 
         # MViT-v2-S's own 16-block schedule fixes 16 frames at 224 px in torchvision's builder; this is a
         # four-block schedule of the same form (pooled attention, relative positions), sized for the window.
+        # (heads, input channels, output channels, query stride, key/value stride) per block, (t, h, w)
+        blocks = (
+            (1, 48, 96, (1, 1, 1), (1, 4, 4)),
+            (2, 96, 96, (1, 2, 2), (1, 2, 2)),
+            (2, 96, 192, (1, 1, 1), (1, 2, 2)),
+            (4, 192, 192, (1, 2, 2), (1, 1, 1)),
+        )
         schedule = [
             MSBlockConfig(
-                num_heads=1,
-                input_channels=48,
-                output_channels=96,
+                num_heads=heads,
+                input_channels=cin,
+                output_channels=cout,
                 kernel_q=[3, 3, 3],
                 kernel_kv=[3, 3, 3],
-                stride_q=[1, 1, 1],
-                stride_kv=[1, 4, 4],
-            ),
-            MSBlockConfig(
-                num_heads=2,
-                input_channels=96,
-                output_channels=96,
-                kernel_q=[3, 3, 3],
-                kernel_kv=[3, 3, 3],
-                stride_q=[1, 2, 2],
-                stride_kv=[1, 2, 2],
-            ),
-            MSBlockConfig(
-                num_heads=2,
-                input_channels=96,
-                output_channels=192,
-                kernel_q=[3, 3, 3],
-                kernel_kv=[3, 3, 3],
-                stride_q=[1, 1, 1],
-                stride_kv=[1, 2, 2],
-            ),
-            MSBlockConfig(
-                num_heads=4,
-                input_channels=192,
-                output_channels=192,
-                kernel_q=[3, 3, 3],
-                kernel_kv=[3, 3, 3],
-                stride_q=[1, 2, 2],
-                stride_kv=[1, 1, 1],
-            ),
+                stride_q=list(stride_q),
+                stride_kv=list(stride_kv),
+            )
+            for heads, cin, cout, stride_q, stride_kv in blocks
         ]
         self.net = MViT(
             spatial_size=(image_size, image_size),
