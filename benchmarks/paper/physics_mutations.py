@@ -264,9 +264,9 @@ MUTATIONS = (
     ),
     Mutation(
         "stick_slip_swapped",
-        P + "twin.py",
-        "self._mu_kinetic if slides else self._mu_static",
-        "self._mu_static if slides else self._mu_kinetic",
+        P + "stepper.c",
+        "speed > s->stick_speed ? s->mu_kinetic : s->mu_static",
+        "speed > s->stick_speed ? s->mu_static : s->mu_kinetic",
         "static and kinetic µ swapped in the stick/slip switch",
     ),
     Mutation(

@@ -3,7 +3,8 @@
 ``magnet_plugin.c`` (beside this file) is a MuJoCo passive engine plugin that computes exactly
 the math of :func:`bicast_sim.physics.magnetics.wrench_on_magnets` (the reference, which the tests
 hold it to) and adds each robot magnet's force and torque at its own site to ``qfrc_passive`` in
-every step.
+every step. ``stepper.c``, the twin's control interval in compiled code
+(``bicast_sim.physics.stepper``), is built into the same library.
 
 The plugin is tied to one exact MuJoCo version, so it is built on first use against the headers and
 ``libmujoco`` of the *installed* mujoco wheel, with the system C compiler, into a per-user cache::
@@ -62,8 +63,20 @@ logger = logging.getLogger(__name__)
 
 PLUGIN_NAME = "bicast.magnets"
 SOURCE_PATH = Path(__file__).with_name("magnet_plugin.c")
+# The twin's compiled control-interval loop (``bicast_sim.physics.stepper``), built into the same
+# library: one build, one cache entry, one load.
+STEPPER_SOURCE_PATH = Path(__file__).with_name("stepper.c")
 # -fexceptions: mju_error (a C++ throw in the Python bindings) may unwind through init.
-_CFLAGS = ("-O2", "-fPIC", "-shared", "-fexceptions", "-std=c99", "-D_DEFAULT_SOURCE")
+# -ffp-contract=off: no fused multiply-adds, so the compiled stepper rounds as its numpy reference.
+_CFLAGS = (
+    "-O2",
+    "-fPIC",
+    "-shared",
+    "-fexceptions",
+    "-std=c99",
+    "-D_DEFAULT_SOURCE",
+    "-ffp-contract=off",
+)
 
 _lock = threading.Lock()
 _loaded_path: Path | None = None
@@ -135,6 +148,7 @@ def plugin_library_path() -> Path:
     """Where the build of the current source for the installed mujoco and the compiler found lives
     (may not exist yet)."""
     digest = hashlib.sha256(SOURCE_PATH.read_bytes())
+    digest.update(STEPPER_SOURCE_PATH.read_bytes())
     digest.update(" ".join(_CFLAGS).encode())
     digest.update(sys.platform.encode())
     digest.update(_compiler_identity(tuple(_find_compiler())).encode())
@@ -161,6 +175,7 @@ def _build(target: Path) -> None:
         *_CFLAGS,
         f"-I{include}",
         str(SOURCE_PATH),
+        str(STEPPER_SOURCE_PATH),
         "-o",
         str(tmp),
         str(library),

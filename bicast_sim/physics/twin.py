@@ -1,7 +1,8 @@
 """The physics twin at run time: step the platform, apply the magnetic wrench, watch for trouble.
 
 ``Twin`` owns one MuJoCo model and data. Commands are the manipulators' joint velocities (mm/s, held
-for one control interval); the tips move smoothly within it, one mocap update per physics step.
+for one control interval); the tips move smoothly within it, one mocap update per chunk of at most
+two physics steps (with the plugin, the whole interval runs in compiled code: ``bicast_sim.physics.stepper``).
 
 The magnetic wrench has one entry point, ``magnetics.wrench_on_magnets``. It is applied either by
 the compiled engine plugin (``bicast.magnets``, fast, allows threaded rollouts) or from Python
@@ -21,6 +22,7 @@ from bicast_sim.errors import BicastError
 from bicast_sim.physics import magnetics, plugin, units
 from bicast_sim.physics.config import TwinConfig
 from bicast_sim.physics.manipulator import CommandReport, Manipulators
+from bicast_sim.physics.stepper import CompiledStepper, StepperConfig
 from bicast_sim.physics.model import (
     CONTACT_COUNTERS,
     ROBOT_COLLISION_GEOM,
@@ -36,12 +38,12 @@ from bicast_sim.physics.model import (
 log = logging.getLogger(__name__)
 
 MAGNETICS_MODES = ("auto", "plugin", "python")
+# Largest jump of a tip between two mocap updates (mm).
+MAX_TIP_JUMP_MM = 0.005
+# The robot's speed and contacts are re-checked at least this often (steps).
+CHECK_EVERY_STEPS = 2
 # The robot counts as off the lid when its top is this far below the lid's underside (mm).
 OFF_LID_GAP_MM = 0.05
-# Largest jump of a tip between two mocap updates in the compiled path (mm).
-MAX_TIP_JUMP_MM = 0.005
-# The compiled path re-checks the robot's speed and contacts at least this often (steps).
-CHECK_EVERY_STEPS = 2
 
 
 class PhysicsError(BicastError, RuntimeError):
@@ -80,7 +82,10 @@ class Twin:
         config: TwinConfig | None = None,
         kind: str = "planar",
         magnetics_mode: str = "auto",
+        compiled_stepping: bool = True,
     ):
+        """``compiled_stepping=False`` keeps the Python loop of ``advance`` with the plugin too (the
+        reference that the compiled loop equals bit for bit, 2-3× slower)."""
         if magnetics_mode not in MAGNETICS_MODES:
             raise ValueError(
                 f"unknown magnetics mode {magnetics_mode!r}; expected one of {MAGNETICS_MODES}"
@@ -95,6 +100,7 @@ class Twin:
         self.physical = robot_physics(self.config)
         self._ids()
         self._views()
+        self._stepper = self._compiled_stepper() if compiled_stepping else None
         min_tip_z = (
             self.config.lid_top_mm
             + self.config.manipulator.lid_clearance_mm
@@ -107,13 +113,13 @@ class Twin:
         self.reset()
 
     # ----------------------------------------------------------------------------- construction
-    @staticmethod
-    def _resolve_magnetics(mode: str) -> str:
+    def _resolve_magnetics(self, mode: str) -> str:
+        self._library = None
         if mode == "python":
             return mode
 
         try:
-            plugin.ensure_magnet_plugin()
+            self._library = plugin.ensure_magnet_plugin()
             return "plugin"
         except plugin.MagnetPluginUnavailable as exc:
             if mode == "plugin":
@@ -173,6 +179,36 @@ class Twin:
         d, dofs = self.data, slice(self._dof_first, self._dof_first + self._ndof)
         self._robot_qvel, self._robot_qacc = d.qvel[dofs], d.qacc[dofs]
         self._qpos, self._sensordata = d.qpos, d.sensordata
+
+    @property
+    def compiled_stepping(self) -> bool:
+        """Whether ``advance`` runs in compiled code (``bicast_sim.physics.stepper``)."""
+        return self._stepper is not None
+
+    def _compiled_stepper(self) -> CompiledStepper | None:
+        """The compiled control-interval loop, with the plugin (the Python magnetics must apply
+        their wrench between ``mj_step1`` and ``mj_step2``, so they keep the Python loop)."""
+        if self.magnetics_mode != "plugin":
+            return None
+        config = StepperConfig(
+            mocap=(int(self.tip_mocap[0]), int(self.tip_mocap[1])),
+            friction_geoms=(self.robot_geom, self.shoe_geom),
+            dof_first=self._dof_first,
+            ndof=self._ndof,
+            z_qpos=self._z_adr,
+            wall_counter=int(self._contact_counter_adr[0]),
+            stick_slip=int(self._stick_slip),
+            wall_substeps=self._wall_substeps,
+            fast_substeps=self._fast_substeps,
+            mu_static=self._mu_static,
+            mu_kinetic=self._mu_kinetic,
+            stick_speed=self._stick_speed,
+            half_length=self._half_length_mm,
+            fast_speed=self._fast_speed,
+            off_lid_z=self._off_lid_z,
+            base_dt=self._base_dt,
+        )
+        return CompiledStepper(self._library, self.model, self.data, config)
 
     # ----------------------------------------------------------------------------- state
     @property
@@ -299,16 +335,18 @@ class Twin:
 
         The tips move in chunks of steps, each chunk at its mid-point position, small enough that no
         tip jumps more than MAX_TIP_JUMP_MM (the tip is then within 2.5 µm of its straight path; a
-        2.5 µm offset changes the lateral trap force by ~15 µN against the 10 mN hold-on force); the
-        mocap update then costs Python time once per chunk, not per step.
+        2.5 µm offset changes the lateral trap force by ~15 µN against the 10 mN hold-on force).
 
         Adaptive refinement (``TwinConfig.refinement``): while the robot touches a side wall, or
         while any point of it moves fast (a snap, up to ~0.5 m/s), each step is split into substeps
         with the contacts' time constant shortened alike, so walls stay stiff; free motion along the
-        lid keeps the long base step.
+        lid keeps the long base step. Friction and refinement are decided once per chunk.
+
+        With the compiled plugin the whole interval is one call into ``stepper.c``
+        (``bicast_sim.physics.stepper``): no Python per physics step. ``_advance_python`` is the same
+        loop in Python (the Python magnetics need it, and the tests hold the compiled loop to it bit
+        for bit).
         """
-        d = self.data
-        mocap = self.tip_mocap
         start = np.asarray(tips_from_mm, dtype=float)
         delta = (np.asarray(tips_to_mm) - start) / n_steps
         per_step = float(np.abs(delta).max())
@@ -317,7 +355,18 @@ class Twin:
             if per_step == 0
             else max(1, min(CHECK_EVERY_STEPS, int(MAX_TIP_JUMP_MM / per_step)))
         )
-        # Mid-points of every chunk, computed at once (this loop is the simulator's hot path).
+        if self._stepper is not None:
+            self._stepper.advance(start, delta, n_steps, chunk)
+        else:
+            self._advance_python(start, delta, n_steps, chunk)
+        self._check_health()
+
+    def _advance_python(
+        self, start: np.ndarray, delta: np.ndarray, n_steps: int, chunk: int
+    ) -> None:
+        """The reference loop of ``advance`` (``stepper.c`` does exactly this)."""
+        d, mocap = self.data, self.tip_mocap
+        # Mid-points of every chunk, computed at once.
         bounds = list(range(0, n_steps, chunk)) + [n_steps]
         mids = start + (np.add(bounds[:-1], bounds[1:]) * 0.5 + 0.5)[:, None, None] * delta
         for i in range(len(bounds) - 1):
@@ -331,7 +380,6 @@ class Twin:
             else:
                 self._steps(k)
         d.mocap_pos[mocap] = start + n_steps * delta
-        self._check_health()
 
     def _substeps_needed(self) -> int:
         """1, or how many substeps the next step needs (see ``advance``), from plain float reads."""

@@ -32,6 +32,15 @@ def twin(straight_phantom):
     return twin
 
 
+@pytest.fixture
+def python_loop_twin(straight_phantom):
+    """A twin stepping with the Python loop, whose ``_steps`` calls a spy can watch (the compiled
+    loop equals it bit for bit: test_compiled_loop_equals_the_python_loop)."""
+    twin = Twin(straight_phantom, compiled_stepping=False)
+    twin.reset([0.0, 0.0, 0.0])
+    return twin
+
+
 def _set_motion(twin, velocity, acceleration=(0.0, 0.0, 0.0, 0.0)):
     """Robot (x, y, z, yaw) velocity and last acceleration as the refinement reads them."""
     dofs = slice(twin._dof_first, twin._dof_first + 4)
@@ -108,7 +117,7 @@ def test_refined_steps_shorten_step_and_contact_time_constant_alike(twin):
 
 def test_snap_is_integrated_with_fine_substeps(straight_phantom):
     """A robot released 0.05 mm below the lid (off the lid: a snap starts) is stepped at 0.125 ms."""
-    twin = Twin(straight_phantom)
+    twin = Twin(straight_phantom, compiled_stepping=False)
     twin.reset([0.0, 0.0, 0.0])
     twin.data.qpos[twin.qpos_adr["z"]] = -0.05
     seen = []
@@ -136,12 +145,13 @@ def test_control_period_is_33_steps_of_1ms(twin):
 
 @pytest.mark.parametrize("speed_mm_s, steps_per_update", [(5.0, 1), (1.0, 2)])
 def test_tips_move_in_small_jumps_and_the_rules_are_rechecked_often(
-    twin, speed_mm_s, steps_per_update
+    python_loop_twin, speed_mm_s, steps_per_update
 ):
     """Twin.advance moves the tips in chunks: no tip jumps more than 5 µm between two mocap updates
     (5 mm/s: every 1 ms step), and the refinement is re-decided at least every 2 steps (slow tips:
     2-step chunks); each chunk holds the tips on their straight path, where they are at the end of
     the chunk's middle step, and the command ends exactly at its end point."""
+    twin = python_loop_twin
     twin.hold(0.2)  # settled on the lid: no refinement
     calls = []
     original = twin._steps
@@ -165,3 +175,55 @@ def test_tips_move_in_small_jumps_and_the_rules_are_rechecked_often(
     np.testing.assert_allclose(
         twin.data.mocap_pos[twin.tip_mocap][:, 0], start[:, 0] + 0.02 * v[:, 0]
     )
+
+
+@pytest.mark.parametrize("kinetic_friction", [None, 0.2])
+def test_compiled_loop_equals_the_python_loop(tree_phantom, straight_phantom, kinetic_friction):
+    """stepper.c is the Python loop of Twin.advance in C: along route C, against a side wall (2-fold
+    refinement) and through a snap (off the lid: 8-fold), with and without the stick/slip friction
+    switch, both loops leave the same state bit for bit after every control step."""
+    from bicast_sim.physics.config import ContactConfig, TwinConfig
+    from bicast_sim.physics.manoeuvres import move_tips_to
+
+    config = TwinConfig(contact=ContactConfig(friction=0.26, kinetic_friction=kinetic_friction))
+
+    def pair(phantom):
+        compiled = Twin(phantom, config)
+        python = Twin(phantom, config, compiled_stepping=False)
+        assert compiled.compiled_stepping and not python.compiled_stepping
+        refined = []
+        original = python._refined_steps
+        python._refined_steps = lambda k, n: (refined.append(n), original(k, n))
+        return compiled, python, refined
+
+    def same(compiled, python):
+        for name in ("qpos", "qvel", "qacc", "mocap_pos", "time"):
+            np.testing.assert_array_equal(getattr(compiled.data, name), getattr(python.data, name))
+        np.testing.assert_array_equal(compiled.model.geom_friction, python.model.geom_friction)
+        np.testing.assert_array_equal(compiled.model.geom_solref, python.model.geom_solref)
+        assert compiled.model.opt.timestep == python.model.opt.timestep == BASE_DT_S
+
+    compiled, python, refined = pair(tree_phantom)
+    compiled.reset(compiled.start_pose("C"))
+    tips = np.asarray(follow_route(compiled, "C", max_time_s=3.0).tips_mm)
+    for twin in (compiled, python):
+        twin.reset(twin.start_pose("C"))
+    for target in tips[1:]:
+        for twin in (compiled, python):
+            move_tips_to(twin, target, 1.0 / 30.0)
+        same(compiled, python)
+
+    compiled, python, refined = pair(straight_phantom)
+    v = np.zeros((2, 4))
+    v[:, 1] = 2.0  # mm/s towards the wall at y = 1.15 mm
+    for twin in (compiled, python):
+        twin.reset([0.0, 1.16, 0.0])  # 0.01 mm into the wall
+        for _ in range(6):
+            twin.step(v, 1.0 / 30.0)
+    same(compiled, python)
+    assert WALL_SUBSTEPS in refined  # it touched the wall
+    for twin in (compiled, python):
+        twin.data.qpos[twin.qpos_adr["z"]] = -0.05  # released below the lid: a snap
+        twin.hold(0.01)
+    same(compiled, python)
+    assert FAST_SUBSTEPS in refined
