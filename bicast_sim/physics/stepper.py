@@ -26,7 +26,7 @@ _c_int2 = ctypes.c_int * 2
 class StepperConfig(ctypes.Structure):
     """``BicastStepper`` of stepper.c (same fields, same order)."""
 
-    _fields_ = (  # noqa: RUF012 (ctypes' own class attribute)
+    _fields_ = (
         ("mocap", _c_int2),
         ("friction_geoms", _c_int2),
         ("dof_first", ctypes.c_int),

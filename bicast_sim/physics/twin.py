@@ -22,7 +22,6 @@ from bicast_sim.errors import BicastError
 from bicast_sim.physics import magnetics, plugin, units
 from bicast_sim.physics.config import TwinConfig
 from bicast_sim.physics.manipulator import CommandReport, Manipulators
-from bicast_sim.physics.stepper import CompiledStepper, StepperConfig
 from bicast_sim.physics.model import (
     CONTACT_COUNTERS,
     ROBOT_COLLISION_GEOM,
@@ -34,6 +33,7 @@ from bicast_sim.physics.model import (
     robot_physics,
     tip_home_positions,
 )
+from bicast_sim.physics.stepper import CompiledStepper, StepperConfig
 
 log = logging.getLogger(__name__)
 
