@@ -113,13 +113,13 @@ class Twin:
         self.reset()
 
     # ----------------------------------------------------------------------------- construction
-    def _resolve_magnetics(self, mode: str) -> str:
-        self._library = None
+    @staticmethod
+    def _resolve_magnetics(mode: str) -> str:
         if mode == "python":
             return mode
 
         try:
-            self._library = plugin.ensure_magnet_plugin()
+            plugin.ensure_magnet_plugin()
             return "plugin"
         except plugin.MagnetPluginUnavailable as exc:
             if mode == "plugin":
@@ -208,7 +208,8 @@ class Twin:
             off_lid_z=self._off_lid_z,
             base_dt=self._base_dt,
         )
-        return CompiledStepper(self._library, self.model, self.data, config)
+        # The library is loaded already (``_resolve_magnetics``): this returns its path.
+        return CompiledStepper(plugin.ensure_magnet_plugin(), self.model, self.data, config)
 
     # ----------------------------------------------------------------------------- state
     @property
