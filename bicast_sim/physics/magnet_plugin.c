@@ -339,15 +339,9 @@ static void magnets_reset(const mjModel* m, mjtNum* plugin_state, void* plugin_d
 }
 
 
-static void magnets_compute(const mjModel* m, mjData* d, int instance, int capability_bit) {
-  if (!(capability_bit & mjPLUGIN_PASSIVE)) {
-    return;
-  }
-  const MagnetConfig* c = (const MagnetConfig*)d->plugin_data[instance];
-  if (!c) {
-    return;
-  }
-
+/* The wrench on every robot magnet at the current site poses, in model units, at the magnet centre:
+ * force[3 j + i], torque[3 j + i] for magnet j. */
+static void magnet_wrenches(const MagnetConfig* c, mjData* d, double* force_out, double* torque_out) {
   mj_markStack(d);
   int ncharge = CHARGES_PER_TIP * c->ntip;
   mjtNum* cpos = mj_stackAllocNum(d, 3 * ncharge);
@@ -409,14 +403,50 @@ static void magnets_compute(const mjModel* m, mjData* d, int instance, int capab
       }
     }
 
-    /* SI -> model units; apply at the magnet centre */
+    /* SI -> model units */
     for (int i = 0; i < 3; i++) {
-      force[i] /= c->force_unit_N;
-      torque[i] /= torque_unit;
+      force_out[3 * j + i] = force[i] / c->force_unit_N;
+      torque_out[3 * j + i] = torque[i] / torque_unit;
     }
-    mj_applyFT(m, d, force, torque, d->site_xpos + 3 * site, m->site_bodyid[site], d->qfrc_passive);
   }
   mj_freeStack(d);
+}
+
+
+static void magnets_compute(const mjModel* m, mjData* d, int instance, int capability_bit) {
+  if (!(capability_bit & mjPLUGIN_PASSIVE)) {
+    return;
+  }
+  const MagnetConfig* c = (const MagnetConfig*)d->plugin_data[instance];
+  if (!c) {
+    return;
+  }
+  mj_markStack(d);
+  mjtNum* force = mj_stackAllocNum(d, 3 * c->nmag);
+  mjtNum* torque = mj_stackAllocNum(d, 3 * c->nmag);
+  magnet_wrenches(c, d, force, torque);
+  for (int j = 0; j < c->nmag; j++) {
+    int site = c->mag_site[j];
+    mj_applyFT(m, d, force + 3 * j, torque + 3 * j, d->site_xpos + 3 * site, m->site_bodyid[site],
+               d->qfrc_passive);
+  }
+  mj_freeStack(d);
+}
+
+
+/* For monitoring (bicast_sim.physics.plugin.PluginWrench): the wrench the plugin instance would apply
+ * at the site poses now in d (call mj_kinematics first), without applying it. force and torque take
+ * 3 * capacity numbers. Returns the number of magnets, or -1 (no such instance, or too many). */
+int bicast_magnet_wrench(mjData* d, int instance, double* force, double* torque, int capacity) {
+  if (instance < 0 || instance >= d->nplugin) {
+    return -1;
+  }
+  const MagnetConfig* c = (const MagnetConfig*)d->plugin_data[instance];
+  if (!c || c->nmag > capacity) {
+    return -1;
+  }
+  magnet_wrenches(c, d, force, torque);
+  return c->nmag;
 }
 
 

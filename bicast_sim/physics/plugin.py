@@ -54,6 +54,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import mujoco
+import numpy as np
 
 from bicast_sim.errors import BicastError
 from bicast_sim.fileio import digest_matches, digest_path, private_dir, record_digest
@@ -297,3 +298,39 @@ def add_magnet_plugin(
     plugin = spec.add_plugin(name=name, plugin_name=PLUGIN_NAME, active=True)
     plugin.config = config
     return plugin
+
+
+class PluginWrench:
+    """The wrench plugin instance ``instance`` of ``data`` would apply now, read without applying it
+    (``bicast_magnet_wrench`` of magnet_plugin.c, through ctypes): the monitoring value at the cost
+    of the compiled math (a few µs) instead of the numpy reference's. Call ``mj_kinematics`` first:
+    it reads the site poses in ``data``."""
+
+    def __init__(self, data: mujoco.MjData, n_magnets: int, instance: int = 0):
+        fn = ctypes.CDLL(str(ensure_magnet_plugin())).bicast_magnet_wrench
+        fn.restype = ctypes.c_int
+        fn.argtypes = (
+            ctypes.c_void_p,
+            ctypes.c_int,
+            ctypes.c_void_p,
+            ctypes.c_void_p,
+            ctypes.c_int,
+        )
+        self._fn, self._data, self._instance = fn, data, int(instance)
+        self._force = np.zeros((n_magnets, 3))
+        self._torque = np.zeros((n_magnets, 3))
+
+    def __call__(self) -> tuple[np.ndarray, np.ndarray]:
+        """(force (n, 3) µN, torque (n, 3) µN·mm) on each magnet at its centre, model units."""
+        n = self._fn(
+            self._data._address,
+            self._instance,
+            self._force.ctypes.data,
+            self._torque.ctypes.data,
+            len(self._force),
+        )
+        if n != len(self._force):
+            raise MagnetPluginUnavailable(
+                f"plugin instance {self._instance} reports {n} magnets, expected {len(self._force)}"
+            )
+        return self._force.copy(), self._torque.copy()

@@ -101,6 +101,11 @@ class Twin:
         self._ids()
         self._views()
         self._stepper = self._compiled_stepper() if compiled_stepping else None
+        self._plugin_wrench = (
+            plugin.PluginWrench(self.data, len(self.magnet_sites))
+            if self.magnetics_mode == "plugin"
+            else None
+        )
         min_tip_z = (
             self.config.lid_top_mm
             + self.config.manipulator.lid_clearance_mm
@@ -474,14 +479,20 @@ class Twin:
 
     # ----------------------------------------------------------------------------- monitoring
     def magnetic_wrench(self) -> MagneticReport:
-        """The magnetic wrench at the current state (the reference computation; call it at the
-        control rate, not per physics step). Refreshes kinematics first."""
+        """The magnetic wrench at the current state (call it at the control rate, not per physics
+        step): with the plugin, its own compiled math (``plugin.PluginWrench``), else the numpy
+        reference; the tests hold the two to each other. Refreshes kinematics first."""
         mujoco.mj_kinematics(self.model, self.data)
-        w = self._wrench()
+        if self._plugin_wrench is not None:  # the plugin's own math, compiled
+            force_uN, torque_uNmm = self._plugin_wrench()
+            force_N, torque_Nm = force_uN / units.UN_PER_N, torque_uNmm / units.UNMM_PER_NM
+        else:
+            w = self._wrench()
+            force_N, torque_Nm = w.force_N, w.torque_Nm
         _, _, mag_pos, _ = self._site_frames()
         centre = self.data.xpos[self.robot_body] * units.M_PER_MM
-        force = w.force_N.sum(axis=0)
-        torque = (w.torque_Nm + magnetics.cross(mag_pos - centre, w.force_N)).sum(axis=0)
+        force = force_N.sum(axis=0)
+        torque = (torque_Nm + magnetics.cross(mag_pos - centre, force_N)).sum(axis=0)
         axis = self.robot_axis()
         lateral = np.array([-axis[1], axis[0], 0.0])  # z × axis
         lateral_norm = np.linalg.norm(lateral)
@@ -490,7 +501,7 @@ class Twin:
         return MagneticReport(
             force_uN=force * units.UN_PER_N,
             torque_uNmm=torque * units.UNMM_PER_NM,
-            magnet_force_uN=w.force_N * units.UN_PER_N,
+            magnet_force_uN=force_N * units.UN_PER_N,
             pitch_torque_uNmm=pitch * units.UNMM_PER_NM,
         )
 

@@ -62,7 +62,19 @@ class RobotMasks:
 class Microscope:
     """Renders the twin's microscope view at one resolution (``width_px`` × ``height_px``)."""
 
-    def __init__(self, twin, width_px: int = 1600, height_px: int = 1200):
+    def __init__(
+        self, twin, width_px: int = 1600, height_px: int = 1200, multisamples: int | None = None
+    ):
+        """``multisamples``: MSAA samples of its GL context (None: the model's
+        ``vis.quality.offsamples``, 4; 0 renders without anti-aliasing, 2-3× faster on Mesa's
+        software renderer)."""
+        if multisamples is not None and (
+            not isinstance(multisamples, (int, np.integer)) or not 0 <= multisamples <= 16
+        ):
+            raise ValueError(
+                f"multisamples must be an integer in [0, 16] or None, got {multisamples!r}"
+            )
+        self.multisamples = None if multisamples is None else int(multisamples)
         for name, value in (("width_px", width_px), ("height_px", height_px)):
             if not isinstance(value, (int, np.integer)) or value < 16:
                 raise ValueError(f"microscope {name} must be an integer ≥ 16, got {value!r}")
@@ -104,7 +116,14 @@ class Microscope:
     def renderer(self) -> mujoco.Renderer:
         if self._renderer is None:
             _load_llvm_users_before_gl()
-            self._renderer = mujoco.Renderer(self.twin.model, self.height_px, self.width_px)
+            quality = self.twin.model.vis.quality
+            saved = quality.offsamples
+            if self.multisamples is not None:
+                quality.offsamples = self.multisamples  # read once, when the context is made
+            try:
+                self._renderer = mujoco.Renderer(self.twin.model, self.height_px, self.width_px)
+            finally:
+                quality.offsamples = saved
         return self._renderer
 
     def _scene(self, hidden_groups: tuple[int, ...]) -> mujoco.Renderer:

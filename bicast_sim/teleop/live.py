@@ -91,13 +91,8 @@ def live_microscope(twin, width_px: int, height_px: int):
     """A ``Microscope`` for the live view, its GL context made without multisampling (see the
     module docstring); call in the thread that will render."""
 
-    microscope = Microscope(twin, width_px, height_px)
-    quality = twin.model.vis.quality
-    saved, quality.offsamples = quality.offsamples, 0
-    try:
-        microscope.renderer  # noqa: B018 - makes the context now, with offsamples = 0
-    finally:
-        quality.offsamples = saved
+    microscope = Microscope(twin, width_px, height_px, multisamples=0)
+    microscope.renderer  # noqa: B018 - makes the context now, in this thread
     return microscope
 
 

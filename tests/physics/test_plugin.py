@@ -202,6 +202,33 @@ def test_qfrc_matches_reference_at_random_poses(model):
         assert_close(magnet_part(data), expected)
 
 
+def test_monitored_wrench_is_the_applied_one(model):
+    """``PluginWrench`` (the plugin's math, read without applying it) gives each magnet's force and
+    torque as the reference computes them from the same site poses, in µN and µN·mm."""
+    rng = np.random.default_rng(1)
+    data = mujoco.MjData(model)
+    read = plugin.PluginWrench(data, len(MAGNET_SITES))
+    for _ in range(10):
+        randomise(model, data, rng)
+        mujoco.mj_kinematics(model, data)
+        force_uN, torque_uNmm = read()
+        tips = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in TIP_SITES]
+        mags = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in MAGNET_SITES]
+        expected = wrench_on_magnets(
+            data.site_xpos[tips] * 1e-3,
+            data.site_xmat[tips].reshape(-1, 3, 3)[:, :, 2],
+            data.site_xpos[mags] * 1e-3,
+            data.site_xmat[mags].reshape(-1, 3, 3)[:, :, 2],
+            TIP_MAGNET,
+            ROBOT_MAGNET,
+        )
+        assert np.linalg.norm(force_uN) > 10.0
+        assert_close(force_uN, expected.force_N * 1e6)
+        assert_close(torque_uNmm, expected.torque_Nm * 1e9)
+    with pytest.raises(MagnetPluginUnavailable, match="reports -1 magnets"):
+        plugin.PluginWrench(data, 2, instance=1)()
+
+
 def test_other_magnets_and_si_units_pass_through():
     """Non-default magnets reach the C side; the same geometry in SI units scales exactly."""
     tip = CylinderMagnet(diameter_mm=1.5, length_mm=3.0, remanence_T=1.2)
@@ -366,3 +393,22 @@ def test_compile_error_is_reported(tmp_path, monkeypatch):
     with pytest.raises(MagnetPluginUnavailable, match="cannot build bicast.magnets"):
         plugin._build(tmp_path / "libbroken.so")
     assert not list(tmp_path.glob("*.tmp")) and not (tmp_path / "libbroken.so").exists()
+
+
+def test_twin_reports_the_same_wrench_with_either_magnetics(tree_phantom):
+    """``Twin.magnetic_wrench`` reads the plugin's math with the plugin and the numpy reference
+    without it: at the same states (the trap, tips shifted and turned) the reports agree."""
+    from bicast_sim.physics.twin import Twin
+
+    fast = Twin(tree_phantom, magnetics_mode="plugin")
+    reference = Twin(tree_phantom, magnetics_mode="python")
+    pose = fast.start_pose("A")
+    for shift, turn in [((0.0, 0.0), 0.0), ((0.4, -0.3), 0.2), ((-0.8, 0.5), -0.5)]:
+        tips = fast.trap_tip_positions([pose[0] + shift[0], pose[1] + shift[1], pose[2] + turn])
+        for twin in (fast, reference):
+            twin.reset(pose, tips_mm=tips)
+        a, b = fast.magnetic_wrench(), reference.magnetic_wrench()
+        assert abs(b.vertical_force_uN) > 1000.0
+        assert_close(a.magnet_force_uN, b.magnet_force_uN)
+        assert_close(a.torque_uNmm, b.torque_uNmm)
+        assert a.pitch_torque_uNmm == pytest.approx(b.pitch_torque_uNmm, rel=1e-7, abs=1e-6)
