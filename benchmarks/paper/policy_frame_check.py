@@ -121,7 +121,7 @@ def main() -> None:
         if name != "dataset":
             diff = data.frames.float() - windows.frames.float()
             result["pixel_mae_vs_dataset"][name] = float(diff.abs().mean())
-    print(json.dumps({k: v for k, v in result.items()}, indent=2))
+    print(json.dumps(result, indent=2))
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(result, indent=2) + "\n")
 
