@@ -141,6 +141,7 @@ def run_episode(
         task=spec.task,
         left_arm_over=left_over,
         time_limit_s=spec.time_limit_s,
+        antialiasing=False,  # policy frames as the study's trials render them (render.policy_frames)
         **(env_kwargs or {}),
     )
     try:

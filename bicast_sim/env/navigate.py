@@ -116,6 +116,10 @@ class NavigateEnv(gym.Env):
       ``env.nominal_config`` stay the nominal model that planners should use.
     - ``magnetic_info``: report ``vertical_force_uN`` and ``pitch_torque_uNmm`` in ``info``
       (default True; the study's trials, which never read them, turn it off).
+    - ``antialiasing``: render ``pixels`` (the policy camera) with the model's 4× MSAA (default
+      True). The study's trials and the dataset builds turn it off: 2.5× faster on Mesa's software
+      renderer (9.4 → 3.7 ms a 224 px frame), and the shipped authority network's test MAE and R²
+      are unchanged on such frames (``benchmarks/paper/policy_frame_check.py``).
 
     ``reset(options={"nominal_start": True})`` starts from the unperturbed start pose.
 
@@ -150,6 +154,7 @@ class NavigateEnv(gym.Env):
         reward: RewardConfig | None = None,
         plant: str | PlantRanges | PlantParams = "nominal",
         magnetic_info: bool = True,
+        antialiasing: bool = True,
     ):
         if obs_mode not in OBS_MODES:
             raise ValueError(f"obs_mode must be one of {OBS_MODES}, got {obs_mode!r}")
@@ -169,6 +174,7 @@ class NavigateEnv(gym.Env):
             raise TypeError(f"reward must be a RewardConfig, got {type(reward).__name__}")
         self.left_arm_over = left_arm_over
         self.magnetic_info = bool(magnetic_info)
+        self.antialiasing = bool(antialiasing)
         self.reward_config = reward or RewardConfig()
         config = config or TwinConfig()
         self.task: Task = resolve_task(task, phantom, config.robot.length_mm, config)
@@ -246,7 +252,9 @@ class NavigateEnv(gym.Env):
     @property
     def policy_camera(self):
         if self._policy_camera is None:
-            self._policy_camera = Microscope(self.twin, *self.image_size)
+            self._policy_camera = Microscope(
+                self.twin, *self.image_size, multisamples=None if self.antialiasing else 0
+            )
         return self._policy_camera
 
     @property

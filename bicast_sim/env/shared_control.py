@@ -70,7 +70,8 @@ class SharedControlEnv(gym.Env):
     ## Arguments
     ``task``, ``phantom``, ``time_limit_s`` as ``Navigate-v0``; ``participant`` (index into the seeded
     population of ``participants``, ``experienced`` of them experienced, drawn from ``population_seed``);
-    ``frames`` (window length, 0 = no images; the paper's network uses 4) and ``image_size``;
+    ``frames`` (window length, 0 = no images; the paper's network uses 4), ``image_size`` and
+    ``antialiasing`` (``Navigate-v0``'s: False renders the frames as the study's trials do);
     ``reward`` (above).
 
     ## Version history
@@ -98,6 +99,7 @@ class SharedControlEnv(gym.Env):
         time_limit_s: float = 60.0,
         render_mode: str | None = None,
         reward: SharedControlReward | dict | None = None,
+        antialiasing: bool = True,
     ):
         self.reward_config = SharedControlReward.of(reward)
 
@@ -118,6 +120,7 @@ class SharedControlEnv(gym.Env):
             obs_mode="both" if frames else "state",
             image_size=image_size,
             render_mode=render_mode,
+            antialiasing=antialiasing,
         )
         self.render_mode, self.n_frames = render_mode, frames
         self.metadata = {**self.metadata, "render_fps": self.inner.metadata["render_fps"]}

@@ -6,7 +6,9 @@ This is the one place where the online path (a trial or ``SharedControl-v1`` fee
 images, so a network trained on the dataset sees online exactly what it was trained on: the
 ``NavigateEnv.policy_camera`` frame (``image_size``, default 224 × 224, RGB uint8) rendered after each
 control step (and after reset), oldest first, the window padded at the episode start by repeating the
-first frame.
+first frame. The trials, the dataset builds and the live sessions make their env with
+``antialiasing=False`` (no MSAA: 2.5× cheaper on software GL; the shipped network, trained on
+anti-aliased frames, scores the same on them: ``benchmarks/results/policy_frame_check.json``).
 """
 
 from __future__ import annotations

@@ -274,6 +274,7 @@ def run_one(
         left_arm_over=left_over,
         plant=trial_plant(config, spec),
         magnetic_info=False,  # trials never read the wrench; it would cost ~10 % of a trial
+        antialiasing=False,  # policy frames without MSAA (render.policy_frames: as the datasets)
     )
     # Trials count per participant in protocol order: learning across the session.
     trial_index = spec.order * len(config.tasks) + config.tasks.index(spec.task)

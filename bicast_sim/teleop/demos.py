@@ -80,6 +80,7 @@ def replay_trial(
         left_arm_over=row["left_arm_over"],
         image_size=(image_size, image_size),
         plant=plant,
+        antialiasing=False,  # policy frames as the study's trials render them (render.policy_frames)
     )
     pipeline = IntentPipeline(FsrCalibration((REST_GRIP_N,) * 2, (OVERRIDE_GRIP_N,) * 2))
     label_rng = np.random.default_rng(seed_for(int(row["seed"]), 2))

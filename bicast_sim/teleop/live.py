@@ -350,7 +350,11 @@ class LiveLoop:
 
         left_over = arm_assignment_for(request.task, request.phantom)
         env = NavigateEnv(
-            task=request.task, phantom=request.phantom, left_arm_over=left_over, plant=request.plant
+            task=request.task,
+            phantom=request.phantom,
+            left_arm_over=left_over,
+            plant=request.plant,
+            antialiasing=False,  # policy frames as the study's trials render them
         )
         cfg = self.config
         self.env_dt_s = env.control_dt_s

@@ -144,7 +144,8 @@ def test_window_contract(tiny):
 
 
 def test_frames_are_what_the_online_policy_camera_gives(tiny):
-    """Frame 0 of episode 0 is the policy camera right after the episode's seeded reset."""
+    """Frame 0 of episode 0 is the policy camera right after the episode's seeded reset, rendered as
+    the study's trials render it (no MSAA), and not the anti-aliased frame."""
     from bicast_sim.datasets.episodes import EpisodeSpec
     from bicast_sim.env import NavigateEnv
     from bicast_sim.env.arm_assignment import arm_assignment_for
@@ -152,15 +153,22 @@ def test_frames_are_what_the_online_policy_camera_gives(tiny):
 
     root, _, _ = tiny
     spec = EpisodeSpec("A", 0, TINY.seed, TINY.time_limit_s)
-    env = NavigateEnv(
-        task="A", left_arm_over=arm_assignment_for("A"), image_size=(64, 64), plant=TINY.plant
-    )
-    env.reset(seed=spec.episode_seed)
-    history = FrameHistory(4)
-    window = history.push(env)
-    env.close()
+    windows = {}
+    for antialiasing in (False, True):
+        env = NavigateEnv(
+            task="A",
+            left_arm_over=arm_assignment_for("A"),
+            image_size=(64, 64),
+            plant=TINY.plant,
+            antialiasing=antialiasing,
+        )
+        env.reset(seed=spec.episode_seed)
+        windows[antialiasing] = FrameHistory(4).push(env)
+        env.close()
     frames = load_frames(root)
+    window = windows[False]
     assert np.array_equal(window[-1], frames[0]) and np.array_equal(window[0], frames[0])
+    assert not np.array_equal(windows[True][-1], frames[0])
 
 
 def test_lossless_video_roundtrip(tmp_path):
