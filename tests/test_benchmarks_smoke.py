@@ -81,6 +81,7 @@ TINY = {
     "paper/autonomy_eval.py": "--tasks A --seeds 1 --json {out}/r.json",
     "paper/tracker_accuracy.py": "--episodes 1 --time-limit 1 --size 160x120 --json {out}/r.json",
     "paper/modality_information.py": "--data {authority} --json {out}/r.json",
+    "paper/policy_frame_check.py": "--data {authority} --limit 6 --out {out}/r.json",
     "paper/reward_ranking.py": "--tasks A --seeds 1 --alphas 0.3,0.9 --json {out}/r.json",
     "tools/calibrate_operators.py": "--participants 2 --workers 1 --plant nominal --out {out}/r.json",
     "figures/study_figure.py": "--from {study} --out {out}/r.png",
