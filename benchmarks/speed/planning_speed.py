@@ -2,11 +2,18 @@
 
     python benchmarks/speed/planning_speed.py                      # vascular tree, 1600×1200 and 800×600
     python benchmarks/speed/planning_speed.py --plans 50 --seed 1 --full-resolution
+    python benchmarks/speed/planning_speed.py --tree-vessels 64      # a generated 64-vessel tree
 
 Prints the costmap build time and median / p90 of ``plan_path`` (search + smoothing) and of
 ``tip_waypoints`` over random pairs of points where the robot fits and over the routes A, B, C
 (start node → target node). ``--full-resolution`` also times the search on the mask's own pixels
 (``planning_cell_mm=None``). The budget is 50 ms median per plan at 1600×1200.
+
+``--tree-vessels N`` replaces the phantom by a generated binary tree of N vessels (an entrance stub, a
+trunk and complete levels of bifurcations, straight channels narrowing 3.5 → 1.8 mm, 7 mm long per
+level, branches fanning out so that the leaves stand 3 mm apart; targets: the first, middle and last
+leaf): the planner's cost on a large phantom at the same 1600×1200 microscope resolution, so at a
+coarser mm/px.
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ import numpy as np
 
 from bicast_sim.control import Costmap, PlanningError, plan_path, tip_waypoints
 from bicast_sim.phantom import Phantom
+from bicast_sim.phantom.spec import phantom_from_dict
 from bicast_sim.resources import data_path
 
 
@@ -43,6 +51,39 @@ def _random_pairs(
     pick = rng.integers(0, len(rows), size=(n, 2))
     centres = costmap.calibration.to_mm(np.stack([cols, rows], axis=1) + 0.5)
     return [(centres[i], centres[j]) for i, j in pick]
+
+
+def tree_phantom(vessels: int) -> Phantom:
+    """A binary tree of ``vessels`` channels (module docstring): an entrance stub, a trunk and
+    complete levels of bifurcations; ``vessels`` = 2^k (k ≥ 2)."""
+    levels = int(round(np.log2(vessels)))
+    if 2**levels != vessels or levels < 2:
+        raise ValueError(f"--tree-vessels must be a power of two ≥ 4, got {vessels}")
+    widths = np.linspace(3.5, 1.8, levels)  # trunk, then each level of branches
+    leaf_pitch, level_mm = 3.0, 7.0
+    nodes = {"entrance": [-3.0, 0.0], "inlet": [0.0, 0.0], "root": [4.0, 0.0]}
+    edges = [("entrance", "inlet", float(widths[0])), ("inlet", "root", float(widths[0]))]
+    frontier = [("root", 0.0)]
+    for level in range(1, levels):
+        spread = leaf_pitch * 2 ** (levels - 1 - level) / 2  # half the y gap of this level's pair
+        grown = []
+        for name, y in frontier:
+            for side, sign in (("l", 1.0), ("r", -1.0)):
+                child = f"{name}{side}"
+                nodes[child] = [4.0 + level * level_mm, y + sign * spread]
+                edges.append((name, child, float(widths[level])))
+                grown.append((child, y + sign * spread))
+        frontier = grown
+    leaves = [name for name, _ in frontier]
+    picks = {"first": leaves[0], "middle": leaves[len(leaves) // 2], "last": leaves[-1]}
+    spec = {
+        "name": f"tree-{len(edges)}",
+        "start": "entrance",
+        "nodes": nodes,
+        "targets": picks,
+        "vessels": [{"from": a, "to": b, "width_mm": w} for a, b, w in edges],
+    }
+    return Phantom(phantom_from_dict(spec, f"tree of {len(edges)} vessels"))
 
 
 def bench(
@@ -107,10 +148,15 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--full-resolution", action="store_true")
     parser.add_argument(
+        "--tree-vessels", type=int, default=0, help="plan on a generated tree of N vessels instead"
+    )
+    parser.add_argument(
         "--out", default="benchmarks/results/planning_speed.json", help="results file"
     )
     args = parser.parse_args()
-    phantom = Phantom.from_file(args.phantom)
+    phantom = (
+        tree_phantom(args.tree_vessels) if args.tree_vessels else Phantom.from_file(args.phantom)
+    )
     print(
         f"{phantom.name}: {platform.processor() or platform.machine()}, python {platform.python_version()}"
     )
