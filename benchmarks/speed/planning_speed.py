@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import platform
 import shlex
 import sys
@@ -56,7 +57,7 @@ def _random_pairs(
 def tree_phantom(vessels: int) -> Phantom:
     """A binary tree of ``vessels`` channels (module docstring): an entrance stub, a trunk and
     complete levels of bifurcations; ``vessels`` = 2^k (k ≥ 2)."""
-    levels = int(round(np.log2(vessels)))
+    levels = round(math.log2(vessels)) if vessels > 0 else 0
     if 2**levels != vessels or levels < 2:
         raise ValueError(f"--tree-vessels must be a power of two ≥ 4, got {vessels}")
     widths = np.linspace(3.5, 1.8, levels)  # trunk, then each level of branches
