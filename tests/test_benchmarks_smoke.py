@@ -92,6 +92,9 @@ TINY = {
     "paper/fit_perception_model.py": "--help",
     # Needs rerun's viewer on a Vulkan device (Mesa lavapipe) and a recording: parse only.
     "figures/rerun_screenshot.py": "--help",
+    # Runs in the separate LeRobot environment (benchmarks/tools/lerobot_env.sh), not this one:
+    # parse only here; tests/datasets/test_lerobot_roundtrip.py runs it there.
+    "tools/lerobot_roundtrip.py": "--help",
 }
 WRITES = {script: "r.png" if "figures/study" in script else "r.json" for script in TINY}
 WRITES["figures/bicast_trial_plot.py"] = "r.json"
@@ -99,6 +102,7 @@ WRITES["figures/teleop_screenshot.py"] = "teleop_latency.json"
 for script in ("paper/physics_mutations.py", "paper/fit_perception_model.py"):
     WRITES[script] = None
 WRITES["figures/rerun_screenshot.py"] = None
+WRITES["tools/lerobot_roundtrip.py"] = None
 
 
 @pytest.mark.benchmark_smoke
