@@ -18,7 +18,8 @@ from bicast_sim.physics.plant import PLANT_MODES
 
 EXAMPLES = """examples:
   bicast dataset authority --out data/authority --frames 5000 --workers 2
-  bicast dataset tracking --out data/tracking --images 1500 --workers 2"""
+  bicast dataset tracking --out data/tracking --images 1500 --workers 2
+  bicast dataset authority --backend ray --address 10.0.0.5:6379 --out /shared/authority"""
 
 
 def run_authority(args: argparse.Namespace) -> int:
@@ -34,7 +35,12 @@ def run_authority(args: argparse.Namespace) -> int:
     )
     with tqdm(total=args.frames, unit="frame", desc=f"authority dataset {args.out}") as bar:
         report = build_authority_dataset(
-            args.out, settings, workers=args.workers, progress=bar.update
+            args.out,
+            settings,
+            workers=args.workers,
+            progress=bar.update,
+            backend=args.backend,
+            address=args.address,
         )
     print(report.summary())
     return 0
@@ -53,7 +59,12 @@ def run_tracking(args: argparse.Namespace) -> int:
     )
     with tqdm(total=args.images, unit="image", desc=f"tracking dataset {args.out}") as bar:
         report = build_tracking_dataset(
-            args.out, settings, workers=args.workers, progress=bar.update
+            args.out,
+            settings,
+            workers=args.workers,
+            progress=bar.update,
+            backend=args.backend,
+            address=args.address,
         )
     print(report.summary())
     return 0
@@ -69,6 +80,18 @@ def _shared(parser: argparse.ArgumentParser, out: str) -> None:
     )
     parser.add_argument(
         "--workers", type=int, default=1, help="processes (the dataset is identical for any count)"
+    )
+    parser.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default="local",
+        help="where episodes run: local processes, or Ray tasks (the dataset is the same; on a "
+        "cluster of several machines --out must be on a file system they all share)",
+    )
+    parser.add_argument(
+        "--address",
+        help="with --backend ray: the cluster's head (HOST:PORT or 'auto'); default a Ray "
+        "instance of --workers CPUs started here",
     )
 
 

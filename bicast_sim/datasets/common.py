@@ -30,6 +30,7 @@ import av
 import numpy as np
 
 from bicast_sim.errors import BicastError
+from bicast_sim.ray_cluster import RayExecutor, ray_session
 
 BUILD_DIR = ".build"
 
@@ -260,6 +261,9 @@ def read_video(path: Path, expected_frames: int | None = None) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------------------ scheduling
+SHARD_BACKENDS = ("local", "ray")
+
+
 def run_shards(
     manifest: BuildManifest,
     budgets: dict[str, int],
@@ -271,6 +275,8 @@ def run_shards(
     default_count: int = 300,
     min_shards: dict[str, int] | None = None,
     slack: int = 0,
+    backend: str = "local",
+    address: str | None = None,
 ) -> dict[str, list[str]]:
     """Produce shards until each task's shards, taken in order k = 0, 1, ..., add up to its budget.
 
@@ -284,13 +290,29 @@ def run_shards(
         counts as full (no new episode is started for a handful of frames).
         ``progress(n)`` is called after each finished shard with the increase of the budget covered (it sums
     to the total budget, shards beyond the budgets not counted). Returns the selected keys per task.
+
+    ``backend="ray"`` runs the shards as one-CPU Ray tasks (``bicast_sim.ray_cluster``: on the
+    cluster at ``address``, or on a Ray instance of ``workers`` CPUs started here), as many at once as
+    the cluster has CPUs; the workers write their shard files into the build folder themselves, so
+    on a cluster of several machines it must lie on a file system they all share. The result is
+    the same as with the local processes.
     """
+    if backend not in SHARD_BACKENDS:
+        raise ValueError(f"backend must be one of {SHARD_BACKENDS}, got {backend!r}")
+    if address is not None and backend != "ray":
+        raise ValueError("an address is for --backend ray")
     scheduler = _ShardScheduler(
         manifest, budgets, make_spec, progress, default_count, min_shards or {}, slack
     )
+    if backend == "ray":
+        with ray_session(address, workers) as cpus:
+            return scheduler.run_parallel(worker, worker_args, cpus, RayExecutor())
     if workers <= 1:
         return scheduler.run_serial(worker, worker_args)
-    return scheduler.run_parallel(worker, worker_args, workers)
+    # "spawn": each worker opens its own MuJoCo model and EGL context (forking a process that has
+    # rendered deadlocks EGL).
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        return scheduler.run_parallel(worker, worker_args, workers, pool)
 
 
 class _ShardScheduler:
@@ -380,32 +402,30 @@ class _ShardScheduler:
             self.finish(pending[0], *worker(pending[0], self.manifest.shard_dir, *worker_args))
         return result
 
-    def run_parallel(self, worker, worker_args: tuple, workers: int) -> dict[str, list[str]]:
-        """Up to ``workers`` shards at once in spawned processes."""
+    def run_parallel(self, worker, worker_args: tuple, workers: int, pool) -> dict[str, list[str]]:
+        """Up to ``workers`` shards at once on ``pool`` (anything with ``submit(fn, *args)``
+        returning a ``concurrent.futures.Future``: spawned processes or Ray tasks)."""
         in_flight = self.in_flight
-        # "spawn": each worker opens its own MuJoCo model and EGL context (forking a process that
-        # has rendered deadlocks EGL).
-        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            while True:
-                result = self.done()
-                if result is not None and not in_flight:
-                    return result
+        while True:
+            result = self.done()
+            if result is not None and not in_flight:
+                return result
 
-                def submit(spec) -> bool:
-                    if len(in_flight) >= workers:
-                        return False
-                    future = pool.submit(worker, spec, self.manifest.shard_dir, *worker_args)
-                    in_flight[future] = spec
-                    return True
+            def submit(spec) -> bool:
+                if len(in_flight) >= workers:
+                    return False
+                future = pool.submit(worker, spec, self.manifest.shard_dir, *worker_args)
+                in_flight[future] = spec
+                return True
 
-                if result is None:
-                    for task in self.budgets:
-                        self.walk(task, submit=submit)
-                if not in_flight:
-                    if result is None:  # nothing can be submitted: cannot happen, but never spin
-                        raise RuntimeError("dataset scheduling stalled")
-                    return result
-                finished, _ = wait(list(in_flight), return_when=FIRST_COMPLETED)
-                for future in finished:
-                    spec = in_flight.pop(future)
-                    self.finish(spec, *future.result())
+            if result is None:
+                for task in self.budgets:
+                    self.walk(task, submit=submit)
+            if not in_flight:
+                if result is None:  # nothing can be submitted: cannot happen, but never spin
+                    raise RuntimeError("dataset scheduling stalled")
+                return result
+            finished, _ = wait(list(in_flight), return_when=FIRST_COMPLETED)
+            for future in finished:
+                spec = in_flight.pop(future)
+                self.finish(spec, *future.result())

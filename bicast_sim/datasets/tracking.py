@@ -248,9 +248,15 @@ def record_tracking_episode(
 
 # ------------------------------------------------------------------------------------ building
 def build_tracking_dataset(
-    root, settings: TrackingBuildSettings = TrackingBuildSettings(), workers: int = 1, progress=None
+    root,
+    settings: TrackingBuildSettings = TrackingBuildSettings(),
+    workers: int = 1,
+    progress=None,
+    backend: str = "local",
+    address: str | None = None,
 ) -> TrackingReport:
-    """Build (or resume, or confirm) the tracking dataset at ``root``."""
+    """Build (or resume, or confirm) the tracking dataset at ``root``; ``backend``/``address`` as
+    ``build_authority_dataset``'s."""
     root = Path(root)
     start = time.perf_counter()
     if (root / YAML_FILE).is_file():
@@ -273,6 +279,8 @@ def build_tracking_dataset(
         record_tracking_episode,
         (settings.width, settings.height, settings.every),
         workers=workers,
+        backend=backend,
+        address=address,
         progress=progress,
         default_count=150,
     )

@@ -13,44 +13,20 @@ folders (an editable install of the same checkout, or the same wheel). A cluster
 token authentication needs its token in this process's environment, as Ray's documentation says
 (``RAY_AUTH_MODE=token`` and the token).
 
-Ray (``pip install 'bicast-sim[ray]'``) is imported only when this backend is asked for.
+Ray (``pip install 'bicast-sim[ray]'``) is imported only when this backend is asked for; the session
+itself is ``bicast_sim.ray_cluster``'s (the dataset builds use it too).
 """
 
 from __future__ import annotations
 
 import logging
-import socket
 from collections.abc import Callable, Iterable
 
-from bicast_sim.errors import BicastError
+from bicast_sim.ray_cluster import RayUnavailable, ray_session
+
+__all__ = ["RayUnavailable", "run_trials"]
 
 log = logging.getLogger(__name__)
-
-
-class RayUnavailable(BicastError, RuntimeError):
-    """The ray backend was asked for but Ray cannot be imported or reached."""
-
-
-def _ray():
-    try:
-        import ray
-    except ImportError as exc:
-        raise RayUnavailable(
-            "--backend ray needs Ray: pip install 'bicast-sim[ray]' (or use --backend local)"
-        ) from exc
-    return ray
-
-
-def _check_reachable(address: str, timeout_s: float = 10.0) -> None:
-    host, sep, port = address.rpartition(":")
-    if not sep or not port.isdigit():
-        raise RayUnavailable(
-            f"--address must be HOST:PORT of the Ray head (or 'auto'), got {address!r}"
-        )
-    try:
-        socket.create_connection((host, int(port)), timeout=timeout_s).close()
-    except OSError as exc:
-        raise RayUnavailable(f"could not reach the Ray cluster at {address}: {exc}") from exc
 
 
 def run_trials(
@@ -66,32 +42,13 @@ def run_trials(
     finishes (in completion order). ``address``: a running cluster ("HOST:PORT" of its head, or
     "auto"); without it a Ray instance of ``workers`` CPUs is started here and stopped after.
     A Ray session this process already holds (``ray.init`` by the caller) is used as it is."""
-    ray = _ray()
     specs = list(specs)
     if not specs:
         return
-    own = not ray.is_initialized()
-    if own:
-        if address and address != "auto":
-            _check_reachable(address)  # Ray itself retries an unreachable head forever
-        try:
-            if address:
-                ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING)
-            else:
-                ray.init(
-                    address="local",  # a new instance, whatever cluster this machine runs
-                    num_cpus=workers,
-                    include_dashboard=False,
-                    log_to_driver=False,
-                    logging_level=logging.WARNING,
-                )
-        except (ConnectionError, RuntimeError, ValueError) as exc:
-            where = address or "a local instance"
-            raise RayUnavailable(
-                f"could not start or reach the Ray cluster at {where}: {exc}"
-            ) from exc
-    try:
-        log.info("ray: %s CPUs for %d trials", ray.cluster_resources().get("CPU"), len(specs))
+    with ray_session(address, workers) as cpus:
+        import ray
+
+        log.info("ray: %s CPUs for %d trials", cpus, len(specs))
         task = ray.remote(num_cpus=1)(run_one)
         config_ref = ray.put(config)
         pending = {task.remote(config_ref, spec): spec for spec in specs}
@@ -99,6 +56,3 @@ def run_trials(
             done, _ = ray.wait(list(pending), num_returns=1)
             for ref in done:
                 on_done(pending.pop(ref), ray.get(ref))
-    finally:
-        if own:
-            ray.shutdown()

@@ -1,5 +1,6 @@
-"""``benchmark --backend ray``: against a Ray head on 127.0.0.1, the same trials.csv byte for byte as
-the local runner, resumable, with one progress tick per trial."""
+"""``benchmark --backend ray`` and ``dataset authority --backend ray``: against a Ray head on
+127.0.0.1, the same trials.csv byte for byte as the local runner, resumable, with one progress tick
+per trial; the same dataset files as a local build."""
 
 import os
 import shutil
@@ -117,3 +118,33 @@ def test_ray_backend_refusals(tmp_path, capsys):
         == 2
     )
     assert "Ray cluster at 127.0.0.1" in capsys.readouterr().err
+
+
+def test_dataset_build_on_ray_equals_the_local_build(ray_head, tmp_path):
+    """The authority dataset built by Ray tasks on the head holds the same files, byte for byte
+    (parquet, stats, the frames' video), as the one built by local processes."""
+    tiny = ["--frames", "60", "--seed", "5", "--image-size", "48", "--time-limit", "1.5"]
+    local, remote = tmp_path / "local", tmp_path / "ray"
+    assert main(["dataset", "authority", *tiny, "--workers", "2", "--out", str(local)]) == 0
+    argv = ["dataset", "authority", *tiny, "--backend", "ray", "--address", ray_head]
+    assert main([*argv, "--out", str(remote)]) == 0
+    files = sorted(p.relative_to(local) for p in local.rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(remote) for p in remote.rglob("*") if p.is_file())
+    differ = [
+        str(f)
+        for f in files
+        if f.name != "info.json" and (local / f).read_bytes() != (remote / f).read_bytes()
+    ]
+    assert not differ, differ
+    import json
+
+    def settings(root):  # info.json differs in the build time only
+        info = json.loads((root / "meta" / "info.json").read_text())
+        info["bicast"].pop("build_seconds")
+        return info
+
+    assert settings(local) == settings(remote)
+    with pytest.raises(ValueError, match="an address is for --backend ray"):
+        from bicast_sim.datasets.authority import AuthorityBuildSettings, build_authority_dataset
+
+        build_authority_dataset(tmp_path / "x", AuthorityBuildSettings(), address="127.0.0.1:1")

@@ -96,9 +96,13 @@ def build_authority_dataset(
     settings: AuthorityBuildSettings = AuthorityBuildSettings(),  # noqa: B008 (frozen)
     workers: int = 1,
     progress=None,
+    backend: str = "local",
+    address: str | None = None,
 ) -> BuildReport:
     """Build (or resume, or confirm) the authority dataset at ``root``. ``progress(n)`` gets the
-    frames of each finished episode. Raises ``DatasetError`` when ``root`` holds something else."""
+    frames of each finished episode. Raises ``DatasetError`` when ``root`` holds something else.
+    ``backend``/``address``: where the episodes run (``datasets.common.run_shards``: local
+    processes, or Ray tasks); the dataset is the same."""
     root = Path(root)
     start = time.perf_counter()
     if (root / INFO_FILE).is_file():
@@ -136,6 +140,8 @@ def build_authority_dataset(
         workers=workers,
         progress=progress,
         slack=SLACK_FRAMES,
+        backend=backend,
+        address=address,
     )
     info = write_dataset(
         root, manifest, settings, selected, build_seconds=time.perf_counter() - start
