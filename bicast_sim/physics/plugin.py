@@ -300,6 +300,14 @@ def add_magnet_plugin(
     return plugin
 
 
+@functools.cache
+def _wrench_function(library: Path):
+    fn = ctypes.CDLL(str(library)).bicast_magnet_wrench
+    fn.restype = ctypes.c_int
+    fn.argtypes = (ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int)
+    return fn
+
+
 class PluginWrench:
     """The wrench plugin instance ``instance`` of ``data`` would apply now, read without applying it
     (``bicast_magnet_wrench`` of magnet_plugin.c, through ctypes): the monitoring value at the cost
@@ -307,22 +315,15 @@ class PluginWrench:
     it reads the site poses in ``data``."""
 
     def __init__(self, data: mujoco.MjData, n_magnets: int, instance: int = 0):
-        fn = ctypes.CDLL(str(ensure_magnet_plugin())).bicast_magnet_wrench
-        fn.restype = ctypes.c_int
-        fn.argtypes = (
-            ctypes.c_void_p,
-            ctypes.c_int,
-            ctypes.c_void_p,
-            ctypes.c_void_p,
-            ctypes.c_int,
-        )
-        self._fn, self._data, self._instance = fn, data, int(instance)
+        self._library = ensure_magnet_plugin()
+        _wrench_function(self._library)
+        self._data, self._instance = data, int(instance)  # addresses read at each call
         self._force = np.zeros((n_magnets, 3))
         self._torque = np.zeros((n_magnets, 3))
 
     def __call__(self) -> tuple[np.ndarray, np.ndarray]:
         """(force (n, 3) µN, torque (n, 3) µN·mm) on each magnet at its centre, model units."""
-        n = self._fn(
+        n = _wrench_function(self._library)(
             self._data._address,
             self._instance,
             self._force.ctypes.data,

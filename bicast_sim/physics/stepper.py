@@ -15,6 +15,7 @@ unstable simulation are ordinary and are checked by ``Twin`` after the call, as 
 from __future__ import annotations
 
 import ctypes
+import functools
 from pathlib import Path
 
 import mujoco
@@ -46,42 +47,37 @@ class StepperConfig(ctypes.Structure):
     )
 
 
-_functions: dict[Path, ctypes._CFuncPtr] = {}
-
-
+@functools.cache
 def _advance_function(library: Path):
-    if library not in _functions:
-        fn = ctypes.CDLL(str(library)).bicast_advance
-        fn.restype = ctypes.c_int
-        fn.argtypes = (
-            ctypes.c_void_p,  # mjModel*
-            ctypes.c_void_p,  # mjData*
-            ctypes.POINTER(StepperConfig),
-            ctypes.c_void_p,  # start (6,) doubles
-            ctypes.c_void_p,  # delta (6,) doubles
-            ctypes.c_int,  # physics steps
-            ctypes.c_int,  # steps per chunk
-            ctypes.c_void_p,  # scratch (ngeom,) doubles
-        )
-        _functions[library] = fn
-    return _functions[library]
+    fn = ctypes.CDLL(str(library)).bicast_advance
+    fn.restype = ctypes.c_int
+    fn.argtypes = (
+        ctypes.c_void_p,  # mjModel*
+        ctypes.c_void_p,  # mjData*
+        ctypes.POINTER(StepperConfig),
+        ctypes.c_void_p,  # start (6,) doubles
+        ctypes.c_void_p,  # delta (6,) doubles
+        ctypes.c_int,  # physics steps
+        ctypes.c_int,  # steps per chunk
+        ctypes.c_void_p,  # scratch (ngeom,) doubles
+    )
+    return fn
 
 
 class CompiledStepper:
-    """Binds ``bicast_advance`` to one model and data (``library``: the built plugin library)."""
+    """Binds ``bicast_advance`` to one model and data (``library``: the built plugin library).
+
+    Addresses are read at each call, never kept: a deep copy of the twin (model, data and this
+    object copied together) steps its own copies."""
 
     def __init__(self, library: Path, model: mujoco.MjModel, data: mujoco.MjData, config):
-        self._fn = _advance_function(Path(library))
-        self._model, self._data = model, data  # kept alive as long as their addresses are used
-        self._m, self._d = model._address, data._address
+        self._library = Path(library)
+        _advance_function(self._library)  # fail here, not at the first step
+        self._model, self._data = model, data
         self._config = config
-        self._config_ref = ctypes.byref(config)
         self._start = np.zeros(6)
         self._delta = np.zeros(6)
         self._scratch = np.zeros(model.ngeom)
-        self._start_ptr = self._start.ctypes.data
-        self._delta_ptr = self._delta.ctypes.data
-        self._scratch_ptr = self._scratch.ctypes.data
 
     def advance(self, start: np.ndarray, delta: np.ndarray, n_steps: int, chunk: int) -> int:
         """``n_steps`` physics steps in chunks of ``chunk``, the tips (``start``, ``delta``: (2, 3) mm)
@@ -89,13 +85,13 @@ class CompiledStepper:
         steps were refined)."""
         self._start[:] = start.reshape(6)
         self._delta[:] = delta.reshape(6)
-        return self._fn(
-            self._m,
-            self._d,
-            self._config_ref,
-            self._start_ptr,
-            self._delta_ptr,
+        return _advance_function(self._library)(
+            self._model._address,
+            self._data._address,
+            ctypes.byref(self._config),
+            self._start.ctypes.data,
+            self._delta.ctypes.data,
             int(n_steps),
             int(chunk),
-            self._scratch_ptr,
+            self._scratch.ctypes.data,
         )

@@ -227,3 +227,25 @@ def test_compiled_loop_equals_the_python_loop(tree_phantom, straight_phantom, ki
         twin.hold(0.01)
     same(compiled, python)
     assert FAST_SUBSTEPS in refined
+
+
+def test_a_deep_copied_twin_steps_its_own_copy(straight_phantom):
+    """The compiled loop reads the model's and data's addresses at each call: a deep copy of a twin
+    steps its own data (as the original would), and leaves the original's alone."""
+    import copy
+
+    twin = Twin(straight_phantom)
+    twin.reset([0.0, 0.0, 0.0])
+    twin.hold(0.05)
+    clone = copy.deepcopy(twin)
+    before = twin.data.qpos.copy()
+    v = np.zeros((2, 4))
+    v[:, 0] = 2.0
+    for _ in range(5):
+        clone.step(v, 1.0 / 30.0)
+    np.testing.assert_array_equal(twin.data.qpos, before)  # the original did not move
+    assert clone.robot_pose()[0] > before[twin.qpos_adr["x"]] + 0.1
+    for _ in range(5):
+        twin.step(v, 1.0 / 30.0)
+    np.testing.assert_array_equal(twin.data.qpos, clone.data.qpos)
+    assert clone.magnetic_wrench().vertical_force_uN == twin.magnetic_wrench().vertical_force_uN
