@@ -137,3 +137,23 @@ def test_torchvision_imports_after_rendering():
         done.returncode,
         done.stderr[-2000:],
     )
+
+
+def test_without_multisampling_only_the_edges_change(twin, scope):
+    """multisamples=0 renders the same scene without anti-aliasing: the same image away from the
+    edges (the oil, the walls' insides), edge pixels different; the model's setting is left as it
+    was; a bad count is refused by name."""
+    plain = Microscope(twin, 400, 300, multisamples=0)
+    assert twin.model.vis.quality.offsamples == 4  # set only while its context was made
+    a, b = scope.rgb(), plain.rgb()
+    plain.close()
+    differ = np.any(a != b, axis=2)
+    assert 0 < differ.mean() < 0.1  # some edge pixels, not the image
+    assert twin.model.vis.quality.offsamples == 4
+    # Edges are where the anti-aliased image is not flat: the differences lie next to them.
+    gray = a.astype(float).mean(axis=2)
+    edge = np.hypot(*np.gradient(gray)) > 1.0
+    near_edge = cv2.dilate(edge.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    assert differ[near_edge].mean() > 10 * max(differ[~near_edge].mean(), 1e-4)
+    with pytest.raises(ValueError, match="multisamples must be"):
+        Microscope(twin, 400, 300, multisamples=-1)
