@@ -12,6 +12,7 @@ The context carries what the paper's network sees (frames, grip-intent features,
 | ``autonomous`` | 1, 1: the planner alone, the autonomy layer's reference mode (not a shared-control condition) |
 | ``oracle`` | a privileged context rule from the paper's four annotation factors, three synthetic annotators averaged (``bicast_sim.authority.oracle``) |
 | ``zhong``, ``li``, ``raphalen`` | the related-work schemes: risk sigmoid of the wall distance, bidirectional trust with a receding horizon, a control-barrier-function safety filter (``bicast_sim.authority.baselines``) |
+| ``ppo``, ``mao`` | learned baselines: stable-baselines3 PPO trained on ``SharedControl-v1``, continuous α and a binary switch after Mao & Zhang 2025 (``bicast_sim.authority.learned``; the ``rl`` extra; they take ``goal_mm=``) |
 
 Your own policy: any class with ``reset()`` and ``act(context)``, named by import path,
 ``load_policy("mypkg.mymodule:MyPolicy")``. Shared-control blending clips α to [0, 0.9] and reports it.
@@ -25,6 +26,7 @@ import numpy as np
 
 from bicast_sim.authority.baselines import LiBidirectionalTrust, RaphalenBarrier, ZhongRiskSigmoid
 from bicast_sim.authority.context import AuthorityContext, AuthorityPolicy
+from bicast_sim.authority.learned import MaoSwitch, PPOAuthority
 from bicast_sim.authority.oracle import OraclePolicy
 from bicast_sim.errors import missing_extra
 
@@ -99,12 +101,14 @@ BUILTIN = {
     "zhong": ZhongRiskSigmoid,
     "li": LiBidirectionalTrust,
     "raphalen": RaphalenBarrier,
+    "ppo": PPOAuthority,
+    "mao": MaoSwitch,
 }
 
 
 def load_policy(spec: str, **kwargs) -> AuthorityPolicy:
     """A policy by name (``manual``, ``fixed``, ``discrete``, ``autonomous``, ``zhong``, ``li``,
-    ``raphalen``, ``oracle``) or import path
+    ``raphalen``, ``ppo``, ``mao``, ``oracle``) or import path
     (``package.module:ClassName``); keyword arguments go to its constructor."""
     if not isinstance(spec, str) or not spec:
         raise ValueError(f"policy must be a name or 'module:Class', got {spec!r}")

@@ -108,7 +108,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="all",
         help=f"{', '.join(CONDITIONS)}, comma-separated, 'all', 'fixed-sweep' (constant α 0-0.9, "
         "oracle and bicast: the headroom study), the related-work schemes zhong, li, raphalen "
-        "('related-work': all three), a constant 'alpha0.3', or package.module:Class",
+        "('related-work': all three), the learned baselines ppo, mao ('learned': both; the rl "
+        "extra), a constant 'alpha0.3', or package.module:Class",
     )
     parser.add_argument(
         "--task",

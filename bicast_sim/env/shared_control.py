@@ -11,6 +11,7 @@ import numpy as np
 from gymnasium import spaces
 
 from bicast_sim.authority.context import AuthorityContext
+from bicast_sim.authority.observation import shared_control_observation
 from bicast_sim.env.arm_assignment import arm_assignment_for
 from bicast_sim.env.navigate import WALL_DISTANCE_BOUND_MM, NavigateEnv
 from bicast_sim.env.shared_rewards import RewardTracker, SharedControlReward
@@ -234,21 +235,8 @@ class SharedControlEnv(gym.Env):
         )
 
     def _observation(self, inner_obs: dict) -> dict:
-        state = np.concatenate(
-            [
-                inner_obs["robot_pose"],
-                inner_obs["tips"].reshape(-1),
-                inner_obs["goal"],
-                inner_obs["wall_distance"],
-            ]
-        )
-        obs = {
-            "intent": self.loop.features.reshape(-1).astype(np.float32),
-            "safety": np.array(
-                [visible_iou(self.inner.twin), inner_obs["wall_distance"][0]], dtype=np.float32
-            ),
-            "state": state.astype(np.float32),
-        }
+        # One mapping for the env and the study's learned conditions (authority.observation).
+        obs = shared_control_observation(self.authority_context(), self.inner.task.goal_mm)
         if self.n_frames:
             self._frames.append(inner_obs["pixels"])
             while len(self._frames) < self.n_frames:

@@ -36,3 +36,32 @@ class NormalizedAlpha(gym.ActionWrapper):
 
     def reverse_action(self, action):
         return 2.0 * (np.asarray(action, dtype=float) - self._low) / self._span - 1.0
+
+
+class BinaryAlpha(gym.ActionWrapper):
+    """A binary authority switch per arm: ``MultiBinary(2)`` actions b ∈ {0, 1}², mapped to
+    α_i = b_i · ``alpha_high`` (0: the operator alone on that arm; 1: the blend's bound 0.9 by
+    default). For learning a Mao-style switch (``bicast_sim.authority.learned.MaoSwitch``) with
+    policies that take a discrete action; anything but two values in {0, 1} raises ``ValueError``."""
+
+    def __init__(self, env: gym.Env, alpha_high: float = 0.9):
+        super().__init__(env)
+        box = env.action_space
+        if not isinstance(box, spaces.Box) or box.shape != (2,):
+            raise TypeError(f"BinaryAlpha needs an env with a (2,) Box action space, got {box}")
+        if not (
+            np.isfinite(alpha_high)
+            and np.all(box.low <= alpha_high)
+            and np.all(alpha_high <= box.high)
+        ):
+            raise ValueError(
+                f"BinaryAlpha alpha_high must lie in the env's action box, got {alpha_high!r}"
+            )
+        self.alpha_high = float(alpha_high)
+        self.action_space = spaces.MultiBinary(2)
+
+    def action(self, action):
+        b = np.asarray(action)
+        if b.shape != (2,) or not np.all((b == 0) | (b == 1)):
+            raise ValueError(f"action must be two switches in {{0, 1}}, got {action!r}")
+        return b.astype(float) * self.alpha_high

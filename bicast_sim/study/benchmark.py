@@ -61,6 +61,9 @@ CONDITIONS = ("manual", "fixed", "discrete", "bicast", "oracle")
 # The related-work schemes (bicast_sim.authority.baselines), named one by one or as the group
 # ``related-work``; not in "all", which stays the paper's conditions and the oracle.
 RELATED_WORK = ("zhong", "li", "raphalen")
+# The learned baselines (bicast_sim.authority.learned: stable-baselines3 PPO policies shipped in
+# policies/, the ``rl`` extra), one by one or as the group ``learned``; not in "all" either.
+LEARNED = ("ppo", "mao")
 UNAVAILABLE: dict[str, str] = {}
 TASKS = ("A", "B", "C")
 METRICS = (
@@ -112,8 +115,9 @@ class StudyConfig:
                 raise ValueError(f"condition {c!r} is unavailable: {UNAVAILABLE[c]}")
             if not _known_condition(c):
                 raise ValueError(
-                    f"unknown condition {c!r}: use {', '.join(CONDITIONS + RELATED_WORK)}, 'all', "
-                    "'fixed-sweep', 'related-work', "
+                    f"unknown condition {c!r}: use "
+                    f"{', '.join(CONDITIONS + RELATED_WORK + LEARNED)}, 'all', "
+                    "'fixed-sweep', 'related-work', 'learned', "
                     "a constant authority 'alpha0.3' (α in [0, 1]) or 'package.module:Class'"
                 )
         _canonical_lists(self)
@@ -177,8 +181,12 @@ def _canonical_condition(condition) -> str:
 
 
 # Condition groups: ``fixed-sweep`` is the headroom study (constant α 0–0.9, oracle, bicast);
-# ``related-work`` the three related-work schemes.
-CONDITION_GROUPS = {"fixed-sweep": sweep_conditions(), "related-work": RELATED_WORK}
+# ``related-work`` the three related-work schemes; ``learned`` the learned baselines.
+CONDITION_GROUPS = {
+    "fixed-sweep": sweep_conditions(),
+    "related-work": RELATED_WORK,
+    "learned": LEARNED,
+}
 
 
 def parse_list(value: str, available: tuple[str, ...], what: str) -> tuple[str, ...]:
@@ -198,7 +206,7 @@ def _known_condition(c: str) -> bool:
     alpha = constant_alpha(c)
     if alpha is not None:
         return 0.0 <= alpha <= 1.0
-    return c in CONDITIONS or c in RELATED_WORK or ":" in c
+    return c in CONDITIONS or c in RELATED_WORK or c in LEARNED or ":" in c
 
 
 # ----------------------------------------------------------------------------------------- trials
@@ -213,6 +221,8 @@ def _policy(condition: str, task):
         from bicast_sim.network.policy import BicastPolicy
 
         return BicastPolicy()
+    if condition in LEARNED:  # they observe the goal, which the trial's context does not hold
+        return load_policy(condition, goal_mm=task.goal_mm)
     alpha = constant_alpha(condition)
     if alpha is not None and condition not in ("manual", "fixed"):
         return load_policy("fixed", alpha=alpha)
