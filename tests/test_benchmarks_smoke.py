@@ -83,6 +83,8 @@ TINY = {
     "paper/modality_information.py": "--data {authority} --json {out}/r.json",
     "paper/reward_ranking.py": "--tasks A --seeds 1 --alphas 0.3,0.9 --json {out}/r.json",
     "tools/calibrate_operators.py": "--participants 2 --workers 1 --plant nominal --out {out}/r.json",
+    "tools/train_rl.py": "--kind ppo --timesteps 128 --n-envs 2 --n-steps 64 --eval-every 100000 "
+    "--eval-participants 1 --tasks A --time-limit-s 1.0 --model {out}/m.zip --name r --results {out}",
     "figures/study_figure.py": "--from {study} --out {out}/r.png",
     "figures/bicast_trial_plot.py": "--task A --participant 0 --seed 1 --out {out}/r",
     "figures/teleop_screenshot.py": "--out {out} --taps 2",
@@ -96,6 +98,7 @@ TINY = {
 WRITES = {script: "r.png" if "figures/study" in script else "r.json" for script in TINY}
 WRITES["figures/bicast_trial_plot.py"] = "r.json"
 WRITES["figures/teleop_screenshot.py"] = "teleop_latency.json"
+WRITES["tools/train_rl.py"] = "r_train.json"
 for script in ("paper/physics_mutations.py", "paper/fit_perception_model.py"):
     WRITES[script] = None
 WRITES["figures/rerun_screenshot.py"] = None

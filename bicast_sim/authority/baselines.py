@@ -15,8 +15,8 @@ down per class (and in ``docs/baselines.md``).
 | ``li`` | Li et al. 2024, IEEE RA-L 9(6):5615, "Reconciling conflicting intents: bidirectional trust-based variable autonomy for mobile robots" | two Kalman-filtered trusts (robot in operator, operator in robot) through a receding-horizon QP |
 | ``raphalen`` | Raphalen et al. 2025, IROS, "Haptic shared control of a pair of microrobots for telemanipulation using constrained optimization" | a control-barrier-function condition on d_min: α raised when it would be violated |
 
-Mao & Zhang 2025 (ICRA, DRL-based binary switching) needs a policy learned on this platform; it is
-not here (a learned baseline is a separate piece of work).
+Mao & Zhang 2025 (ICRA, DRL-based binary switching) needs a policy learned on this platform: it is
+the ``mao`` condition of ``bicast_sim.authority.learned``, beside the continuous ``ppo``.
 """
 
 from __future__ import annotations
