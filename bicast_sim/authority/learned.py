@@ -73,6 +73,7 @@ class _SB3Authority:
         self.model = load_sb3_model(self.path)
         self._check_spaces()
         self.goal_mm = None if goal_mm is None else np.asarray(goal_mm, dtype=float)
+        self.reset()
 
     def _check_spaces(self) -> None:
         from gymnasium import spaces
@@ -98,11 +99,17 @@ class _SB3Authority:
         raise NotImplementedError
 
     def reset(self) -> None:
-        pass
+        self._last: dict[str, np.ndarray] = {}
 
     def observation(self, context: AuthorityContext) -> dict[str, np.ndarray]:
-        """The env's observation of this context (``authority.observation``)."""
-        return shared_control_observation(context, self.goal_mm)
+        """The env's observation of this context (``authority.observation``); an entry the
+        context leaves unknown (NaN) keeps its last known value (0 before any)."""
+        obs = shared_control_observation(context, self.goal_mm)
+        for key, value in obs.items():
+            last = self._last.get(key, np.zeros_like(value))
+            obs[key] = np.where(np.isnan(value), last, value).astype(np.float32)
+            self._last[key] = obs[key]
+        return obs
 
     def act(self, context: AuthorityContext) -> np.ndarray:
         action, _ = self.model.predict(self.observation(context), deterministic=True)

@@ -138,3 +138,24 @@ def test_each_runs_a_study_trial(name):
     assert row["condition"] == name and row["failure"] == ""
     assert row["completion_time_s"] < 60
     assert np.all((alpha >= 0) & (alpha <= 0.9))
+
+
+def test_an_unknown_entry_keeps_its_last_value(tmp_path):
+    policy = PPOAuthority(goal_mm=[1.0, 2.0], path=_untrained_model(tmp_path))
+
+    def context(iou):
+        return AuthorityContext(
+            time_s=0.0,
+            goal_distance_mm=3.0,
+            robot_pose=np.zeros(3),
+            tips_mm=np.ones((2, 3)),
+            safety=np.array([iou, 0.5]),
+        )
+
+    assert policy.observation(context(np.nan))["safety"][0] == 0.0  # nothing known yet
+    assert policy.observation(context(0.7))["safety"][0] == np.float32(0.7)
+    assert policy.observation(context(np.nan))["safety"][0] == np.float32(0.7)
+    alpha = policy.act(context(np.nan))
+    assert np.all(np.isfinite(alpha)) and np.all((alpha >= 0) & (alpha <= 0.9))
+    policy.reset()
+    assert policy.observation(context(np.nan))["safety"][0] == 0.0
