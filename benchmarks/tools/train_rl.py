@@ -19,6 +19,9 @@ PPO hyperparameters: stable-baselines3's defaults (lr 3e-4, batch 64, 10 epochs,
 ``n_steps`` = ``--n-steps`` per sub-env (512 × 4 envs = SB3's default rollout of 2048). All free;
 none tuned. Reward: ``SharedControlReward()``'s defaults.
 
+``--max-wall-s`` stops the learning (its evaluations included) after that many seconds, for a run
+that has to fit a wall-clock budget on a shared machine.
+
 Evaluation every ``--eval-every`` steps: the deterministic policy on a fixed set of episodes
 (tasks A, B, C × ``--eval-participants`` operators of population ``--eval-population-seed``, reset
 seeds 1000 + k), beside constant α 0.5 and 0.9 on the same episodes. The checkpoint with the best
@@ -117,6 +120,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--kind", choices=("ppo", "mao"), default="ppo")
     parser.add_argument("--timesteps", type=int, default=300_000)
+    parser.add_argument(
+        "--max-wall-s",
+        type=float,
+        default=0.0,
+        help="stop training after this many seconds of learning (0: none); the run then has fewer "
+        "than --timesteps steps, which the results say",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--n-envs", type=int, default=4)
     parser.add_argument("--n-steps", type=int, default=512, help="rollout steps per sub-env")
@@ -165,12 +175,13 @@ def main() -> None:
         if row["return_mean"] > best["return_mean"]:
             best = row
             model.save(model_path)
+        _write_csv(results / f"{args.name}_curve.csv", curve)  # as it goes: a killed run keeps it
 
     class Curves(BaseCallback):
         def _on_step(self) -> bool:
             if self.num_timesteps // args.eval_every > len(curve) - 1:
                 evaluate(self.num_timesteps)
-            return True
+            return not (args.max_wall_s and time.perf_counter() - train_start > args.max_wall_s)
 
         def _on_rollout_end(self) -> None:
             buf = self.model.ep_info_buffer
@@ -185,8 +196,8 @@ def main() -> None:
                     }
                 )
 
-    evaluate(0)
     train_start = time.perf_counter()
+    evaluate(0)
     model.learn(total_timesteps=args.timesteps, callback=Curves())
     train_s = time.perf_counter() - train_start
     evaluate(model.num_timesteps)
@@ -218,6 +229,7 @@ def main() -> None:
         }
         | {"learning_rate": model.learning_rate, "clip_range": 0.2, "net_arch": "SB3 default"},
         "timesteps": int(model.num_timesteps),
+        "stopped_by_wall_budget": bool(model.num_timesteps < args.timesteps),
         "train_wall_s": round(train_s, 1),
         "total_wall_s": round(wall_s, 1),
         "steps_per_s": round(model.num_timesteps / train_s, 1),
