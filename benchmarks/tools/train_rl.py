@@ -282,7 +282,9 @@ def _plot(path: Path, curve, rollouts, baselines, args) -> None:
         ax.axhline(ref["return_mean"], color="grey", linestyle=style, label=f"constant {name}")
     ax.set_xlabel("timesteps")
     ax.set_ylabel("evaluation return (mean ± SD)")
-    ax.set_title(f"{len(eval_episodes(args))} held-out episodes (population {args.eval_population_seed})")
+    ax.set_title(
+        f"{len(eval_episodes(args))} held-out episodes (population {args.eval_population_seed})"
+    )
     ax.legend(fontsize=8)
     if rollouts:
         ax2.plot([r["timesteps"] for r in rollouts], [r["ep_return_mean"] for r in rollouts])

@@ -9,6 +9,7 @@ import pytest
 
 from bicast_sim.authority import load_policy
 from bicast_sim.authority.context import AuthorityContext
+from bicast_sim.authority.learned import MaoSwitch, PPOAuthority
 from bicast_sim.authority.observation import (
     WALL_DISTANCE_BOUND_MM,
     shared_control_observation,
@@ -18,8 +19,6 @@ from bicast_sim.env.shared_control import SharedControlEnv
 from bicast_sim.errors import MissingExtraError
 
 pytest.importorskip("stable_baselines3")
-
-from bicast_sim.authority.learned import MaoSwitch, PPOAuthority  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -95,7 +94,7 @@ def _untrained_model(tmp_path, binary=False):
 
 def test_missing_corrupt_or_mismatched_files_get_one_error_naming_them(tmp_path):
     missing = tmp_path / "nothere.zip"
-    with pytest.raises(FileNotFoundError, match="nothere.zip"):
+    with pytest.raises(FileNotFoundError, match=r"nothere\.zip"):
         PPOAuthority(goal_mm=[0, 0], path=missing)
     corrupt = tmp_path / "corrupt.zip"
     corrupt.write_bytes(b"not a zip at all")
