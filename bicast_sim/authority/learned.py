@@ -23,7 +23,8 @@ this project's reward and inputs (not theirs), and "autonomous" is the shared-co
 
 stable-baselines3 is the ``rl`` extra: without it, loading raises ``MissingExtraError`` naming
 it; a missing model file raises ``FileNotFoundError``, one that stable-baselines3 cannot read or
-whose spaces are not the env's ``ValueError``, each naming the file.
+whose spaces are not the env's ``ValueError``, each naming the file. ``threads`` (default 1) goes
+to ``torch.set_num_threads``, as for the ``bicast`` condition (``None`` leaves torch's setting).
 """
 
 from __future__ import annotations
@@ -68,9 +69,13 @@ class _SB3Authority:
     uses_occlusion = True  # the observation's safety stream holds the IoU
     default_file = ""
 
-    def __init__(self, goal_mm=None, path: str | Path | None = None):
+    def __init__(self, goal_mm=None, path: str | Path | None = None, threads: int | None = 1):
         self.path = Path(path) if path is not None else data_path("policies", self.default_file)
         self.model = load_sb3_model(self.path)
+        if threads is not None:  # as network.policy.BicastPolicy: a 20-input MLP gains nothing
+            import torch
+
+            torch.set_num_threads(int(threads))
         self._check_spaces()
         self.goal_mm = None if goal_mm is None else np.asarray(goal_mm, dtype=float)
         self.reset()
