@@ -1,9 +1,11 @@
 """Train a learned authority baseline with stable-baselines3 PPO on ``BiCAST/SharedControl-v1``.
 
-    python benchmarks/tools/train_rl.py --kind ppo --timesteps 300000 --seed 0 \
-        --model policies/ppo_shared_control.zip --name ppo_shared_control
-    python benchmarks/tools/train_rl.py --kind mao --timesteps 150000 --seed 0 \
-        --model policies/mao_switch.zip --name mao_switch
+    python benchmarks/tools/train_rl.py --kind ppo --timesteps 300000 --max-wall-s 3300 --seed 0 \
+        --eval-every 30000 --model policies/ppo_shared_control.zip --name ppo_shared_control
+    python benchmarks/tools/train_rl.py --kind mao --timesteps 150000 --max-wall-s 1080 --seed 0 \
+        --eval-every 30000 --model policies/mao_switch.zip --name mao_switch
+
+(the shipped models' runs: 50 and 19 min on one core of the 2-core machine, policies/PPO_MODEL_CARD.md).
 
 ``--kind ppo``: continuous α per arm (``NormalizedAlpha``, Box(−1, 1, (2,))); ``--kind mao``: a
 binary switch per arm (``BinaryAlpha``, MultiBinary(2), α ∈ {0, 0.9}), after Mao & Zhang 2025
