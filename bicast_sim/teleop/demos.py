@@ -32,6 +32,7 @@ import numpy as np
 from bicast_sim.authority.oracle import annotate, annotation_factors
 from bicast_sim.control.blending import blend
 from bicast_sim.datasets.authority import TASKS, open_authority_info, write_dataset
+from bicast_sim.datasets.authority.build import SHARD_STREAMS
 from bicast_sim.datasets.common import BuildManifest, save_shard_npz, seed_for
 from bicast_sim.env import NavigateEnv
 from bicast_sim.operators.fsr import FsrCalibration, IntentPipeline
@@ -84,17 +85,7 @@ def replay_trial(
     )
     pipeline = IntentPipeline(FsrCalibration((REST_GRIP_N,) * 2, (OVERRIDE_GRIP_N,) * 2))
     label_rng = np.random.default_rng(seed_for(int(row["seed"]), 2))
-    keys = (
-        "frames",
-        "fsr",
-        "safety",
-        "state",
-        "sim_time_s",
-        "contact",
-        "environment_state",
-        "action",
-    )
-    rows: dict[str, list] = {k: [] for k in (*keys, "label_alpha", "label_annotators")}
+    rows: dict[str, list] = {k: [] for k in SHARD_STREAMS}
     try:
         _, info = env.reset(seed=int(row["seed"]))
         features = np.zeros((2, 3))

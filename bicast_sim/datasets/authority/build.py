@@ -24,6 +24,21 @@ from bicast_sim.datasets.common import (
 from bicast_sim.datasets.episodes import EpisodeSpec, FrameState, run_episode
 from bicast_sim.render.policy_frames import policy_frame
 
+# The per-frame streams of an episode shard (and ``full``, the optional full-size frame), as the
+# dataset writer reads them; the teleop demos export writes the same shards.
+SHARD_STREAMS = (
+    "frames",
+    "fsr",
+    "safety",
+    "state",
+    "sim_time_s",
+    "contact",
+    "environment_state",
+    "action",
+    "label_alpha",
+    "label_annotators",
+)
+
 
 def record_authority_episode(
     spec: EpisodeSpec,
@@ -36,22 +51,7 @@ def record_authority_episode(
     """Run one episode and write its shard (frames and per-frame streams) atomically."""
 
     label_rng = np.random.default_rng(seed_for(spec.episode_seed, 2))
-    rows: dict[str, list] = {
-        k: []
-        for k in (
-            "frames",
-            "full",
-            "fsr",
-            "safety",
-            "state",
-            "sim_time_s",
-            "contact",
-            "environment_state",
-            "action",
-            "label_alpha",
-            "label_annotators",
-        )
-    }
+    rows: dict[str, list] = {k: [] for k in (*SHARD_STREAMS, "full")}
 
     def on_frame(s: FrameState) -> None:
         info = s.info
