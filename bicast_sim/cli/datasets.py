@@ -34,14 +34,7 @@ def run_authority(args: argparse.Namespace) -> int:
         perception=args.perception,
     )
     with tqdm(total=args.frames, unit="frame", desc=f"authority dataset {args.out}") as bar:
-        report = build_authority_dataset(
-            args.out,
-            settings,
-            workers=args.workers,
-            progress=bar.update,
-            backend=args.backend,
-            address=args.address,
-        )
+        report = build_authority_dataset(args.out, settings, progress=bar.update, **_where(args))
     print(report.summary())
     return 0
 
@@ -58,16 +51,14 @@ def run_tracking(args: argparse.Namespace) -> int:
         time_limit_s=args.time_limit,
     )
     with tqdm(total=args.images, unit="image", desc=f"tracking dataset {args.out}") as bar:
-        report = build_tracking_dataset(
-            args.out,
-            settings,
-            workers=args.workers,
-            progress=bar.update,
-            backend=args.backend,
-            address=args.address,
-        )
+        report = build_tracking_dataset(args.out, settings, progress=bar.update, **_where(args))
     print(report.summary())
     return 0
+
+
+def _where(args: argparse.Namespace) -> dict:
+    """Where a build's episodes run: ``--workers``, ``--backend``, ``--address`` (``_shared``)."""
+    return {"workers": args.workers, "backend": args.backend, "address": args.address}
 
 
 def _shared(parser: argparse.ArgumentParser, out: str) -> None:

@@ -85,7 +85,8 @@ class Twin:
         compiled_stepping: bool = True,
     ):
         """``compiled_stepping=False`` keeps the Python loop of ``advance`` with the plugin too (the
-        reference that the compiled loop equals bit for bit, 2-3× slower)."""
+        reference that the compiled loop equals bit for bit; replaying route C it took 1.4× the
+        compiled loop's time, 0.25 s against 0.175 s for 6 s simulated)."""
         if magnetics_mode not in MAGNETICS_MODES:
             raise ValueError(
                 f"unknown magnetics mode {magnetics_mode!r}; expected one of {MAGNETICS_MODES}"

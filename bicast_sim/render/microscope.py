@@ -66,10 +66,12 @@ class Microscope:
         self, twin, width_px: int = 1600, height_px: int = 1200, multisamples: int | None = None
     ):
         """``multisamples``: MSAA samples of its GL context (None: the model's
-        ``vis.quality.offsamples``, 4; 0 renders without anti-aliasing, 2-3× faster on Mesa's
-        software renderer)."""
+        ``vis.quality.offsamples``, 4; 0 renders without anti-aliasing: a 224 px frame took 3.7 ms
+        instead of 9.4 on Mesa's software renderer, ``benchmarks/paper/policy_frame_check.py``)."""
         if multisamples is not None and (
-            not isinstance(multisamples, (int, np.integer)) or not 0 <= multisamples <= 16
+            isinstance(multisamples, bool)
+            or not isinstance(multisamples, (int, np.integer))
+            or not 0 <= multisamples <= 16
         ):
             raise ValueError(
                 f"multisamples must be an integer in [0, 16] or None, got {multisamples!r}"

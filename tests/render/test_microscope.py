@@ -155,5 +155,6 @@ def test_without_multisampling_only_the_edges_change(twin, scope):
     edge = np.hypot(*np.gradient(gray)) > 1.0
     near_edge = cv2.dilate(edge.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
     assert differ[near_edge].mean() > 10 * max(differ[~near_edge].mean(), 1e-4)
-    with pytest.raises(ValueError, match="multisamples must be"):
-        Microscope(twin, 400, 300, multisamples=-1)
+    for bad in (-1, 17, True, 2.0):
+        with pytest.raises(ValueError, match="multisamples must be"):
+            Microscope(twin, 400, 300, multisamples=bad)
