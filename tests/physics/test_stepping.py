@@ -249,3 +249,20 @@ def test_a_deep_copied_twin_steps_its_own_copy(straight_phantom):
         twin.step(v, 1.0 / 30.0)
     np.testing.assert_array_equal(twin.data.qpos, clone.data.qpos)
     assert clone.magnetic_wrench().vertical_force_uN == twin.magnetic_wrench().vertical_force_uN
+
+
+def test_compiled_loop_equals_the_python_loop_in_the_free_model(straight_phantom):
+    """The 6-dof check model (slides and a ball joint: three angular dofs in the speed rule) steps
+    bit for bit alike in both loops, along the channel and into a wall."""
+    compiled = Twin(straight_phantom, kind="free")
+    python = Twin(straight_phantom, kind="free", compiled_stepping=False)
+    assert compiled.compiled_stepping and compiled._ndof == 6
+    v = np.zeros((2, 4))
+    v[:, 0], v[:, 1] = 2.0, 1.0  # mm/s along and across the channel
+    for twin in (compiled, python):
+        twin.reset([0.0, 1.0, 0.2])
+        for _ in range(8):
+            twin.step(v, 1.0 / 30.0)
+    for name in ("qpos", "qvel", "qacc", "mocap_pos", "time"):
+        np.testing.assert_array_equal(getattr(compiled.data, name), getattr(python.data, name))
+    assert compiled.data.time > 0.25
