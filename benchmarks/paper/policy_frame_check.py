@@ -9,11 +9,15 @@ state (robot pose and both tips: ``observation.state``) with the policy camera a
 evaluates the shipped network (``policies/bicast_small.pt``) on
 
 - the dataset's own frames (decoded from its video: what the network was trained and tested on),
-- the frames re-rendered with 4× MSAA (what it sees online today),
-- the frames re-rendered without MSAA,
+- the frames re-rendered at 224 px with 4× MSAA (the envs' default),
+- the frames re-rendered at 224 px without MSAA,
+- the frames rendered without MSAA at twice the network's input size (128 px for the shipped
+  64-px network: what the study's trials render for it, ``BicastPolicy.frame_size_px``) and at the
+  input size itself (no supersampling at all),
 
 with the study's metrics (``network.evaluate``: MAE, R² of the ensembled α per arm), and times the
-two renderers side by side. Writes benchmarks/results/policy_frame_check.json.
+renderers side by side. The network resizes every frame to its input (antialiased bilinear), so the
+pixel differences are reported at that size. Writes benchmarks/results/policy_frame_check.json.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ import torch
 from bicast_sim.network.checkpoint import load_checkpoint
 from bicast_sim.network.data import load_windows
 from bicast_sim.network.evaluate import evaluate
+from bicast_sim.network.model import resize_frames
 from bicast_sim.phantom import Phantom
 from bicast_sim.physics.twin import Twin
 from bicast_sim.render import Microscope
@@ -69,7 +74,13 @@ def main() -> None:
     states = _states(root)
 
     twin = Twin(Phantom.from_file(data_path("envs", "vascular_tree.toml")))
-    cameras = {"msaa4": Microscope(twin, 224, 224), "msaa0": Microscope(twin, 224, 224, 0)}
+    size = c.image_size
+    cameras = {
+        "msaa4": Microscope(twin, 224, 224),
+        "msaa0": Microscope(twin, 224, 224, 0),
+        f"msaa0_{2 * size}": Microscope(twin, 2 * size, 2 * size, 0),
+        f"msaa0_{size}": Microscope(twin, size, size, 0),
+    }
     rendered: dict[str, dict] = {name: {} for name in cameras}
     seconds = dict.fromkeys(cameras, 0.0)
     needed = sorted(
@@ -102,7 +113,7 @@ def main() -> None:
         )
         return type(windows)(**{**windows.__dict__, "frames": frames})
 
-    variants = {"dataset": windows, "msaa4": with_frames("msaa4"), "msaa0": with_frames("msaa0")}
+    variants = {"dataset": windows, **{name: with_frames(name) for name in cameras}}
     result = {
         "dataset": str(root),
         "checkpoint": args.checkpoint,
@@ -110,7 +121,8 @@ def main() -> None:
         "frames_rendered": len(needed),
         "machine": f"{platform.machine()}, {os.cpu_count()} cores",
         "render_ms_per_frame": {k: 1e3 * v / len(needed) for k, v in seconds.items()},
-        "pixel_mae_vs_dataset": {},
+        "network_input_px": size,
+        "pixel_mae_vs_dataset_at_network_input": {},
         "metrics": {},
     }
     for name, data in variants.items():
@@ -119,8 +131,10 @@ def main() -> None:
             arm: {k: metrics[arm][k] for k in ("mae", "r2")} for arm in metrics
         }
         if name != "dataset":
-            diff = data.frames.float() - windows.frames.float()
-            result["pixel_mae_vs_dataset"][name] = float(diff.abs().mean())
+            diff = resize_frames(data.frames.float(), size) - resize_frames(
+                windows.frames.float(), size
+            )
+            result["pixel_mae_vs_dataset_at_network_input"][name] = float(diff.abs().mean())
     print(json.dumps(result, indent=2))
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(result, indent=2) + "\n")

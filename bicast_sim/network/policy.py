@@ -10,6 +10,9 @@ heads run on that window. At the start of an episode the window is filled by rep
 step, as the dataset does. The chunk predictions are combined by the causal temporal ensembling
 (``network.ensemble``), so α_t is a weighted mean of the predictions made for step t in the last C steps.
 
+Frames: the trial renders ``frame_size_px`` square frames for it (twice the network's input size,
+at most 224 px: 128 px for the shipped 64-px network), not the env's 224-px policy camera.
+
 Threads: ``threads`` (default 1) is passed to ``torch.set_num_threads``: the small network is faster
 on one thread than split across two, and the study runs one policy per worker process.
 """
@@ -27,6 +30,7 @@ from bicast_sim.network.ensemble import TemporalEnsembler
 from bicast_sim.resources import data_path
 
 DEFAULT_MODEL = "bicast_small.pt"
+MAX_FRAME_SIZE_PX = 224  # the authority dataset's frame size
 
 
 class BicastPolicy:
@@ -49,6 +53,10 @@ class BicastPolicy:
                 f"checkpoint {checkpoint}: backbone {c.backbone!r} sees whole clips; the online policy needs a per-frame backbone"
             )
         self.window, self.chunk = c.window, c.chunk
+        # Frames rendered at twice the input size (capped at the dataset's 224 px) and resized by the
+        # network's own antialiased resize: 2 × 2 rendered pixels per input pixel, as the 224-px
+        # training frames had ≥ 3.5 × 3.5. Scored on the test split in policy_frame_check.json.
+        self.frame_size_px = min(2 * c.image_size, MAX_FRAME_SIZE_PX)
 
         self._ensembler = TemporalEnsembler(c.chunk, c.ensemble_decay)
         self.reset()

@@ -139,6 +139,7 @@ def build_spec(
     _add_tips(spec, phantom, config)
     _add_cameras_and_lights(spec, phantom, config)
     _add_contact_counters(spec)
+    _skip_static_poses(spec)
     if magnet_plugin:
         plugin.add_magnet_plugin(
             spec,
@@ -148,6 +149,40 @@ def build_spec(
             robot_magnet=config.robot.magnet,
         )
     return spec
+
+
+# The body that keeps MuJoCo from recomputing the static geoms' poses (see _skip_static_poses).
+STATIC_POSE_ANCHOR = "static_pose_anchor"
+
+
+def _skip_static_poses(spec: mujoco.MjSpec) -> None:
+    """Let MuJoCo compute the world body's geom poses once instead of at every step.
+
+    The ~420 wall boxes are geoms of the world body: plain ``mj_kinematics`` places every one of them
+    at every step (a third of a bare step's time). With the sleep flag on, MuJoCo computes static
+    bodies' poses once (at ``mj_makeData``/``mj_resetData``) and skips them while its sleep filter is
+    active, which it is only while some tree sleeps (``nbody_awake < nbody``). So the model gets one
+    tree that is asleep from the start and never interacts: a massless-looking anchor on one slide
+    (no geom, no gravity along its axis, nothing attached), initialised asleep. The robot's tree is
+    never allowed to sleep (sleeping would freeze it at rest); the tips are mocap bodies, always
+    awake. Results are bit for bit those without the flag (tests/physics/test_stepping.py).
+    """
+    for body in spec.worldbody.bodies:
+        if body.name == "robot":
+            body.sleep = mujoco.mjtSleepPolicy.mjSLEEP_NEVER
+    spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
+    anchor = spec.worldbody.add_body(
+        name=STATIC_POSE_ANCHOR,
+        pos=[0.0, 0.0, -100.0],
+        mass=1.0,
+        inertia=[1.0, 1.0, 1.0],
+        explicitinertial=True,
+    )
+    anchor.sleep = mujoco.mjtSleepPolicy.mjSLEEP_INIT
+    # Horizontal: gravity has no component along it, so woken it would still stay where it is.
+    anchor.add_joint(
+        name=f"{STATIC_POSE_ANCHOR}_slide", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0]
+    )
 
 
 def _set_options(spec: mujoco.MjSpec, config: TwinConfig, dt: float) -> None:

@@ -9,6 +9,11 @@ control step (and after reset), oldest first, the window padded at the episode s
 first frame. The trials, the dataset builds and the live sessions make their env with
 ``antialiasing=False`` (no MSAA: 2.5× cheaper on software GL; the shipped network, trained on
 anti-aliased frames, scores the same on them: ``benchmarks/results/policy_frame_check.json``).
+
+A policy may ask for a smaller frame (``frame_size_px``, e.g. the shipped network, which resizes
+every frame to 64 px, asks for 128 px: two rendered pixels per input pixel each way); the window then
+renders its own camera of that size from the env's twin, with the env's MSAA setting. The same
+check scores the shipped network on 128-px frames: see docs/performance.md.
 """
 
 from __future__ import annotations
@@ -23,16 +28,37 @@ def policy_frame(env) -> np.ndarray:
     return env.unwrapped.policy_camera.rgb()
 
 
+def frame_size_for(policy) -> int | None:
+    """The square frame size (px) a policy asks for (``frame_size_px``), or None for the env's own
+    policy camera; one clear error for anything but a positive integer."""
+    size = getattr(policy, "frame_size_px", None)
+    if size is None:
+        return None
+    if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 1:
+        raise ValueError(
+            f"{type(policy).__name__}.frame_size_px must be a positive integer, got {size!r}"
+        )
+    return int(size)
+
+
 class FrameHistory:
     """The last ``n`` policy frames of an episode: call ``reset()`` at the episode start, then
     ``push(env)`` once per control step (after reset and after each step); it returns the (n, H, W, 3)
-    window, oldest first, padded at the start by repeating the first frame."""
+    window, oldest first, padded at the start by repeating the first frame. With ``size_px`` the
+    frames are ``size_px`` square from a camera of that size on the env's twin (see the module
+    docstring); without it, the env's policy camera's. ``close()`` frees that camera's GL context."""
 
-    def __init__(self, n: int):
+    def __init__(self, n: int, size_px: int | None = None):
         if not isinstance(n, (int, np.integer)) or n < 1:
             raise ValueError(f"frame window must be a positive integer, got {n!r}")
+        if size_px is not None and (
+            isinstance(size_px, bool) or not isinstance(size_px, (int, np.integer)) or size_px < 1
+        ):
+            raise ValueError(f"frame size must be a positive integer or None, got {size_px!r}")
         self.n = int(n)
+        self.size_px = None if size_px is None else int(size_px)
         self._frames: deque = deque(maxlen=self.n)
+        self._camera = None  # (twin, Microscope) when size_px differs from the env's camera
 
     def reset(self) -> None:
         self._frames.clear()
@@ -41,8 +67,26 @@ class FrameHistory:
         """Add the env's current frame (or a given ``frame``) and return the window."""
         if (env is None) == (frame is None):
             raise ValueError("push needs exactly one of env or frame")
-        self._frames.append(policy_frame(env) if frame is None else np.asarray(frame))
+        self._frames.append(self._render(env) if frame is None else np.asarray(frame))
         return self.window()
+
+    def _render(self, env) -> np.ndarray:
+        inner = env.unwrapped
+        if self.size_px is None or tuple(inner.image_size) == (self.size_px, self.size_px):
+            return policy_frame(env)
+        if self._camera is None or self._camera[0] is not inner.twin:
+            from bicast_sim.render.microscope import Microscope
+
+            self.close()
+            samples = None if inner.antialiasing else 0
+            camera = Microscope(inner.twin, self.size_px, self.size_px, multisamples=samples)
+            self._camera = (inner.twin, camera)
+        return self._camera[1].rgb()
+
+    def close(self) -> None:
+        if self._camera is not None:
+            self._camera[1].close()
+            self._camera = None
 
     def window(self) -> np.ndarray:
         if not self._frames:

@@ -38,7 +38,7 @@ from bicast_sim.perception.estimators import (
     make_estimator,
 )
 from bicast_sim.render.occlusion import visible_iou
-from bicast_sim.render.policy_frames import FrameHistory
+from bicast_sim.render.policy_frames import FrameHistory, frame_size_for
 from bicast_sim.study.metrics import (
     TrialMetrics,
     corrective_effort,
@@ -160,6 +160,14 @@ def _run(
         perception, base, seed=seed, needs_iou=needs_iou, calibration_error=calibration_error
     )
     estimator.start(info)
+    # Frames only for policies that read them (a 224-px frame costs ~3.7 ms on software GL, 128 px
+    # ~2.0 ms), from the same policy camera and window as the authority dataset
+    # (render.policy_frames), at the size the policy asks for.
+    window = (
+        FrameHistory(getattr(policy, "window", 4), frame_size_for(policy))
+        if getattr(policy, "uses_frames", False)
+        else None
+    )
     try:
         loop = SharedControlLoop(
             base,
@@ -172,13 +180,6 @@ def _run(
             sensor=sensor,
         )
         guarded.reset()
-        # Frames only for policies that read them (rendering costs ~6 ms a step on CPU), from the
-        # same policy camera and window as the authority dataset (render.policy_frames).
-        window = (
-            FrameHistory(getattr(policy, "window", 4))
-            if getattr(policy, "uses_frames", False)
-            else None
-        )
         alpha = guarded.act(
             _context(estimator.context_info(info), loop.features, 1.0, window, base)
         )
@@ -217,6 +218,8 @@ def _run(
             )
     finally:
         estimator.close()
+        if window is not None:
+            window.close()
     a = log.arrays()
     metrics = trial_metrics(
         a["time_s"], a["robot_pose"][:, :2], a["contact"], bool(info["success"])

@@ -35,7 +35,7 @@ from bicast_sim.errors import BicastError
 from bicast_sim.operators.fsr import FsrCalibration, MeasuredGrip
 from bicast_sim.render import Microscope
 from bicast_sim.render.occlusion import visible_iou
-from bicast_sim.render.policy_frames import FrameHistory
+from bicast_sim.render.policy_frames import FrameHistory, frame_size_for
 from bicast_sim.study.benchmark import _policy
 from bicast_sim.study.trial import run_trial
 from bicast_sim.teleop.devices import OVERRIDE_GRIP_N, REST_GRIP_N, DeviceOperator
@@ -211,7 +211,7 @@ class SwitchablePolicy:
             changes["safety"] = np.array([visible_iou(self.env.twin), context.safety[1]])
         if getattr(policy, "uses_frames", False):
             if self._window is None:
-                self._window = FrameHistory(getattr(policy, "window", 4))
+                self._window = FrameHistory(getattr(policy, "window", 4), frame_size_for(policy))
             changes["frames"] = self._window.push(self.env)
         return policy.act(replace(context, **changes) if changes else context)
 

@@ -16,6 +16,8 @@ def test_shipped_model_is_small_and_loads():
     assert path.stat().st_size <= 20 * 1024 * 1024
     policy = BicastPolicy()
     assert policy.model.config.per_frame and policy.window == 4
+    # It asks the trial for frames at twice its 64-px input (capped at the dataset's 224 px).
+    assert policy.model.config.image_size == 64 and policy.frame_size_px == 128
     assert (path.parent / "MODEL_CARD.md").is_file()
 
 

@@ -266,3 +266,72 @@ def test_compiled_loop_equals_the_python_loop_in_the_free_model(straight_phantom
     for name in ("qpos", "qvel", "qacc", "mocap_pos", "time"):
         np.testing.assert_array_equal(getattr(compiled.data, name), getattr(python.data, name))
     assert compiled.data.time > 0.25
+
+
+def _without_sleep(twin):
+    """The same twin with MuJoCo's sleep flag off: every step places every static geom again."""
+    twin.model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+    mujoco.mj_resetData(twin.model, twin.data)
+    return twin
+
+
+def test_static_geom_poses_are_computed_once(straight_phantom):
+    """The wall boxes' poses are not recomputed at each step (the asleep anchor keeps MuJoCo's sleep
+    filter on): a pose written into data.geom_xpos of a wall survives mj_step, while without the
+    sleep flag mj_step puts it back. The robot itself never sleeps, even held still for 0.5 s."""
+    from bicast_sim.physics.model import STATIC_POSE_ANCHOR
+
+    twin = Twin(straight_phantom)
+    twin.reset([0.0, 0.0, 0.0])
+    m, d = twin.model, twin.data
+    anchor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, STATIC_POSE_ANCHOR)
+    robot = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "robot")
+    wall = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "wall_0")
+    assert d.body_awake[anchor] == mujoco.mjtSleepState.mjS_ASLEEP
+    assert d.nbody_awake == m.nbody - 1
+    placed = d.geom_xpos[wall].copy()
+    assert np.linalg.norm(placed) > 0  # computed at reset
+    d.geom_xpos[wall] = placed + 123.0
+    mujoco.mj_step(m, d)
+    np.testing.assert_array_equal(d.geom_xpos[wall], placed + 123.0)
+    twin.hold(0.5)
+    assert d.body_awake[robot] == mujoco.mjtSleepState.mjS_AWAKE
+    assert d.body_awake[anchor] == mujoco.mjtSleepState.mjS_ASLEEP
+
+    plain = _without_sleep(Twin(straight_phantom))
+    plain.reset([0.0, 0.0, 0.0])
+    plain.data.geom_xpos[wall] += 123.0
+    mujoco.mj_step(plain.model, plain.data)
+    np.testing.assert_array_equal(plain.data.geom_xpos[wall], placed)
+
+
+def test_skipping_static_poses_changes_nothing(tree_phantom, straight_phantom):
+    """Along route C and pushed against a side wall, the twin with the static-pose skip and the same
+    twin with MuJoCo's sleep flag off leave the same state bit for bit after every control step."""
+    from bicast_sim.physics.manoeuvres import move_tips_to
+
+    def same(a, b):
+        for name in ("qpos", "qvel", "qacc", "mocap_pos", "time", "geom_xpos"):
+            np.testing.assert_array_equal(getattr(a.data, name), getattr(b.data, name))
+
+    skipping, plain = Twin(tree_phantom), _without_sleep(Twin(tree_phantom))
+    skipping.reset(skipping.start_pose("C"))
+    tips = np.asarray(follow_route(skipping, "C", max_time_s=4.0).tips_mm)
+    for twin in (skipping, plain):
+        twin.reset(twin.start_pose("C"))
+    for target in tips[1:]:
+        for twin in (skipping, plain):
+            move_tips_to(twin, target, 1.0 / 30.0)
+        same(skipping, plain)
+    assert skipping.data.time > 3.5
+
+    skipping, plain = Twin(straight_phantom), _without_sleep(Twin(straight_phantom))
+    v = np.zeros((2, 4))
+    v[:, 1] = 2.0  # mm/s towards the wall at y = 1.15 mm
+    for twin in (skipping, plain):
+        twin.reset([0.0, 1.16, 0.0])  # 0.01 mm into the wall
+    for _ in range(6):
+        for twin in (skipping, plain):
+            twin.step(v, 1.0 / 30.0)
+        same(skipping, plain)
+        assert skipping.wall_clearance_mm() < 1e-3  # held against the wall
