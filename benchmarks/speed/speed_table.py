@@ -5,7 +5,10 @@
 
 Layers, on the default vascular tree at the model's 1 ms step, one process, one core each:
 
-- bare ``mj_step`` (the model without the magnet plugin) and ``mj_step`` with the plugin;
+- bare ``mj_step`` (the model without the magnet plugin) with MuJoCo's defaults (every static wall
+  box placed again at every step: the reference of the ratios, as in issue #15's table), the same
+  with the model's static-pose skip (``physics.model._skip_static_poses``, which all the other rows
+  use), and ``mj_step`` with the plugin;
 - ``Twin.step`` at 30 Hz, replaying the tip path the route follower recorded along route C;
 - ``NavigateEnv.step`` (state observations) under the follower's commands, with the magnetic
   wrench in ``info`` (the default) and without it (``magnetic_info=False``, as the trials run);
@@ -42,6 +45,7 @@ from bicast_sim.study.benchmark import StudyConfig, run_one
 from bicast_sim.study.protocol import study_trials
 
 TASK = "C"
+REFERENCE = "bare mj_step (no magnets)"
 
 
 def main() -> None:
@@ -73,10 +77,15 @@ def main() -> None:
         twin.reset(twin.start_pose(env.task.target))
         twin.hold(0.05)
 
-    def mj_bare() -> float:
-        reset(bare)
+    # The same bare model with MuJoCo's sleep flag off: its static geoms' poses recomputed each step.
+    default = Twin(phantom, magnetics_mode="python")
+    default.model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+    mujoco.mj_resetData(default.model, default.data)
+
+    def mj_bare(twin: Twin = bare) -> float:
+        reset(twin)
         start = time.perf_counter()
-        mujoco.mj_step(bare.model, bare.data, args.steps)
+        mujoco.mj_step(twin.model, twin.data, args.steps)
         return args.steps / (time.perf_counter() - start)
 
     def mj_plugin() -> float:
@@ -100,7 +109,8 @@ def main() -> None:
         return (env.twin.time_s - t0) / dt / (time.perf_counter() - start)
 
     loops = {
-        "bare mj_step (no magnets)": mj_bare,
+        REFERENCE: lambda: mj_bare(default),
+        "bare mj_step (no magnets), static poses once": mj_bare,
         "mj_step with the magnet plugin": mj_plugin,
         "Twin.step at 30 Hz": twin_step,
         "NavigateEnv.step (state obs)": lambda: env_step(env),
@@ -125,9 +135,15 @@ def main() -> None:
         trials[condition] = {"sim_s": sim, "wall_s": wall, "control_steps": len(log["time_s"])}
         rows[f"run_trial, {condition}, task {TASK}"] = sim / dt / wall
 
-    base = rows["bare mj_step (no magnets)"]
+    base = rows[REFERENCE]
+    skip = rows["bare mj_step (no magnets), static poses once"]
     table = {
-        name: {"steps_per_s": rate, "real_time": rate * dt, "vs_bare": rate / base}
+        name: {
+            "steps_per_s": rate,
+            "real_time": rate * dt,
+            "vs_bare": rate / base,
+            "vs_bare_static_poses_once": rate / skip,
+        }
         for name, rate in rows.items()
     }
     result = {
@@ -145,11 +161,14 @@ def main() -> None:
         f"{phantom.spec.name!r}, {plugin.model.ngeom} geoms, dt {dt * 1e3:g} ms, median of "
         f"{args.repeats}; {result['machine']}, load {load_before:.1f}->{os.getloadavg()[0]:.1f}"
     )
-    print("| layer | steps/s | real time | vs bare `mj_step` |\n|---|---|---|---|")
+    print(
+        "| layer | steps/s | real time | vs bare `mj_step` | vs bare, static poses once |\n"
+        "|---|---|---|---|---|"
+    )
     for name, row in table.items():
         print(
             f"| {name} | {row['steps_per_s'] / 1e3:.1f}k | {row['real_time']:.1f}× "
-            f"| {row['vs_bare']:.2f} |"
+            f"| {row['vs_bare']:.2f} | {row['vs_bare_static_poses_once']:.2f} |"
         )
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(result, indent=2) + "\n")

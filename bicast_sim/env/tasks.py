@@ -45,10 +45,25 @@ class Task:
         return f"{self.phantom.spec.name}:{self.target}"
 
 
+# Phantoms built in this process, by file (resolved path, size, modification time): a study loads the
+# same file for every trial, and building its lumen, edges and routes again cost ~3 % of a trial. A
+# Phantom never changes once built (its cached geometry only fills in), so trials share one.
+_LOADED: dict[tuple[str, int, int], Phantom] = {}
+
+
 def load_phantom(phantom: str | Path | Phantom | None) -> Phantom:
+    """The phantom named by a file path (None: the default vascular tree), or ``phantom`` itself."""
     if isinstance(phantom, Phantom):
         return phantom
-    return Phantom.from_file(data_path("envs", DEFAULT_PHANTOM) if phantom is None else phantom)
+    path = Path(data_path("envs", DEFAULT_PHANTOM) if phantom is None else phantom)
+    try:
+        stat = path.stat()
+    except OSError:
+        return Phantom.from_file(path)  # its own error names the file
+    key = (str(path.resolve()), stat.st_size, stat.st_mtime_ns)
+    if key not in _LOADED:
+        _LOADED[key] = Phantom.from_file(path)
+    return _LOADED[key]
 
 
 class WorkspaceError(BicastError, ValueError):

@@ -23,6 +23,8 @@ How each variation enters the physics:
 from __future__ import annotations
 
 import math
+import weakref
+from collections import OrderedDict
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
@@ -31,6 +33,11 @@ from bicast_sim.physics.config import ContactConfig, MountingConfig, TwinConfig
 from bicast_sim.physics.magnetics import ROBOT_MAGNET, TIP_MAGNET
 
 PLANT_MODES = ("nominal", "randomized")
+# Printed phantoms (nominal phantom → width offsets → Phantom) kept per process: every condition of
+# one participant and task runs on the same plant (common random numbers), so a study builds each
+# printed phantom once instead of once per condition. Bounded: a population study draws thousands.
+PRINTED_PHANTOMS_KEPT = 64
+_PRINTED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _check_range(name: str, lo: float, hi: float) -> None:
@@ -157,11 +164,19 @@ class PlantParams:
                 f"PlantParams.width_offset_mm has {len(self.width_offset_mm)} values for the "
                 f"{len(spec.vessels)} vessels of phantom {spec.name!r}"
             )
+        printed = _PRINTED.setdefault(nominal_phantom, OrderedDict())
+        key = tuple(self.width_offset_mm)
+        if key in printed:
+            printed.move_to_end(key)
+            return printed[key]
         vessels = tuple(
             replace(v, width_start_mm=v.width_start_mm + d, width_end_mm=v.width_end_mm + d)
             for v, d in zip(spec.vessels, self.width_offset_mm)
         )
-        return Phantom(replace(spec, vessels=vessels))
+        printed[key] = Phantom(replace(spec, vessels=vessels))
+        if len(printed) > PRINTED_PHANTOMS_KEPT:
+            printed.popitem(last=False)
+        return printed[key]
 
     def row(self) -> dict:
         """Flat ``plant_*`` columns for a trial row (mm, deg, T, °C)."""

@@ -169,3 +169,23 @@ def test_env_draws_a_plant_per_reset_from_its_seed():
     assert nominal.plant is NOMINAL
     with pytest.raises(ValueError, match="plant must be"):
         NavigateEnv(task="A", plant="realistic")
+
+
+def test_each_printed_phantom_is_built_once_per_process(tree_phantom):
+    """The conditions of one participant and task share a plant: its printed phantom is built once
+    (the same object again), other offsets give another phantom, and only the newest are kept."""
+    from bicast_sim.physics.plant import PRINTED_PHANTOMS_KEPT
+
+    n = len(tree_phantom.spec.vessels)
+    first = PlantParams(width_offset_mm=(0.05,) * n).phantom(tree_phantom)
+    assert PlantParams(width_offset_mm=(0.05,) * n).phantom(tree_phantom) is first
+    other = PlantParams(width_offset_mm=(-0.05,) * n).phantom(tree_phantom)
+    assert other is not first
+    assert other.spec.vessels[0].width_start_mm == pytest.approx(
+        tree_phantom.spec.vessels[0].width_start_mm - 0.05
+    )
+    for k in range(PRINTED_PHANTOMS_KEPT):
+        PlantParams(width_offset_mm=(0.1 + 0.001 * k,) * n).phantom(tree_phantom)
+    again = PlantParams(width_offset_mm=(0.05,) * n).phantom(tree_phantom)
+    assert again is not first  # dropped as the oldest, built anew
+    assert again.spec == first.spec
