@@ -8,7 +8,10 @@ Layers, on the default vascular tree at the model's 1 ms step, one process, one 
 - bare ``mj_step`` (the model without the magnet plugin) with MuJoCo's defaults (every static wall
   box placed again at every step: the reference of the ratios, as in issue #15's table), the same
   with the model's static-pose skip (``physics.model._skip_static_poses``, which all the other rows
-  use), and ``mj_step`` with the plugin;
+  use), and ``mj_step`` with the plugin (all with the robot resting on the lid);
+- ``mj_step`` with the plugin along route C: ``mujoco.rollout`` of the same tip path as ``Twin.step``
+  (the tips moved every physics step, no refinement, no friction switch): what MuJoCo alone costs for
+  this motion, the physics limit of the ``Twin.step`` row;
 - ``Twin.step`` at 30 Hz, replaying the tip path the route follower recorded along route C;
 - ``NavigateEnv.step`` (state observations) under the follower's commands, with the magnetic
   wrench in ``info`` (the default) and without it (``magnetic_info=False``, as the trials run);
@@ -36,6 +39,7 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco
+import mujoco.rollout
 import numpy as np
 
 from bicast_sim.env import NavigateEnv
@@ -46,6 +50,7 @@ from bicast_sim.study.protocol import study_trials
 
 TASK = "C"
 REFERENCE = "bare mj_step (no magnets)"
+ROUTE_LIMIT = "mj_step with the plugin along route C (mujoco.rollout, no refinement)"
 
 
 def main() -> None:
@@ -94,6 +99,28 @@ def main() -> None:
         mujoco.mj_step(plugin.model, plugin.data, args.steps)
         return args.steps / (time.perf_counter() - start)
 
+    # The replayed tip path at every physics step, for mujoco.rollout (mocap positions and quats).
+    control_spec = mujoco.mjtState.mjSTATE_MOCAP_POS | mujoco.mjtState.mjSTATE_MOCAP_QUAT
+    state_spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    reset(plugin)
+    path = np.resize(route_tips[1:], (n_control, 2, 3))
+    before = np.concatenate([plugin.tips_mm()[None], path[:-1]])
+    fraction = np.arange(1, control_steps + 1) / control_steps
+    mocap_pos = before[:, None] + fraction[None, :, None, None] * (path - before)[:, None]
+    mocap_pos = mocap_pos.reshape(-1, 6)
+    mocap_quat = np.broadcast_to(plugin.data.mocap_quat.reshape(1, 8), (len(mocap_pos), 8))
+    route_control = np.ascontiguousarray(np.concatenate([mocap_pos, mocap_quat], axis=1))
+
+    def rollout_route() -> float:
+        reset(plugin)
+        initial = np.empty(mujoco.mj_stateSize(plugin.model, state_spec))
+        mujoco.mj_getState(plugin.model, plugin.data, initial, state_spec)
+        start = time.perf_counter()
+        mujoco.rollout.rollout(
+            plugin.model, plugin.data, initial, route_control, control_spec=control_spec
+        )
+        return len(route_control) / (time.perf_counter() - start)
+
     def twin_step() -> float:
         reset(plugin)
         t0, start = plugin.time_s, time.perf_counter()
@@ -112,6 +139,7 @@ def main() -> None:
         REFERENCE: lambda: mj_bare(default),
         "bare mj_step (no magnets), static poses once": mj_bare,
         "mj_step with the magnet plugin": mj_plugin,
+        ROUTE_LIMIT: rollout_route,
         "Twin.step at 30 Hz": twin_step,
         "NavigateEnv.step (state obs)": lambda: env_step(env),
         "NavigateEnv.step (state obs, magnetic_info=False)": lambda: env_step(lean),
@@ -143,6 +171,7 @@ def main() -> None:
             "real_time": rate * dt,
             "vs_bare": rate / base,
             "vs_bare_static_poses_once": rate / skip,
+            "vs_route_limit": rate / rows[ROUTE_LIMIT],
         }
         for name, rate in rows.items()
     }
@@ -162,13 +191,14 @@ def main() -> None:
         f"{args.repeats}; {result['machine']}, load {load_before:.1f}->{os.getloadavg()[0]:.1f}"
     )
     print(
-        "| layer | steps/s | real time | vs bare `mj_step` | vs bare, static poses once |\n"
-        "|---|---|---|---|---|"
+        "| layer | steps/s | real time | vs bare `mj_step` | vs bare, static poses once "
+        "| vs route C rollout |\n|---|---|---|---|---|---|"
     )
     for name, row in table.items():
         print(
             f"| {name} | {row['steps_per_s'] / 1e3:.1f}k | {row['real_time']:.1f}× "
-            f"| {row['vs_bare']:.2f} | {row['vs_bare_static_poses_once']:.2f} |"
+            f"| {row['vs_bare']:.2f} | {row['vs_bare_static_poses_once']:.2f} "
+            f"| {row['vs_route_limit']:.2f} |"
         )
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(result, indent=2) + "\n")
