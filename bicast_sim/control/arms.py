@@ -263,17 +263,24 @@ def relax_tight_poses(
     shifts = np.linspace(-max_shift_mm, max_shift_mm, 33)
     turns = np.radians(np.linspace(-max_turn_deg, max_turn_deg, 21))
     correction = np.zeros((len(poses), 3))
-    for i in tight:
-        x, y, yaw = poses[i]
-        normal = np.array([-np.sin(yaw), np.cos(yaw)])
-        grid = np.array(
-            [[x + d * normal[0], y + d * normal[1], yaw + t] for d in shifts for t in turns]
-        )
-        score = body_clearance_mm(costmap, grid, robot_length_mm, robot_radius_mm)
+    # Every tight pose's grid (shift-major, as d in shifts for t in turns), scored in one call.
+    x, y, yaw = (poses[tight, k][:, None] for k in range(3))
+    normal = np.array([[-np.sin(a), np.cos(a)] for a in poses[tight, 2].tolist()])
+    d, t = np.repeat(shifts, len(turns))[None, :], np.tile(turns, len(shifts))[None, :]
+    grids = np.stack(
+        np.broadcast_arrays(x + d * normal[:, :1], y + d * normal[:, 1:], yaw + t), axis=-1
+    )
+    scores = body_clearance_mm(costmap, grids.reshape(-1, 3), robot_length_mm, robot_radius_mm)
+    n = grids.shape[1]
+    for k, i in enumerate(tight):
+        grid, score = grids[k], scores[k * n : (k + 1) * n]
         # Prefer the smallest change among the poses within 0.02 mm of the best clearance.
         best = score.max()
         near = np.flatnonzero(score >= best - 0.02)
-        change = np.hypot(grid[near, 0] - x, grid[near, 1] - y) + 0.5 * np.abs(grid[near, 2] - yaw)
+        x0, y0, yaw0 = poses[i]
+        change = np.hypot(grid[near, 0] - x0, grid[near, 1] - y0) + 0.5 * np.abs(
+            grid[near, 2] - yaw0
+        )
         correction[i] = grid[near[np.argmin(change)]] - poses[i]
     step = float(np.median(np.diff(plan.arclength_mm))) if len(plan) > 1 else 0.1
     width = max(1, round(smooth_mm / step))

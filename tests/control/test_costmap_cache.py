@@ -4,11 +4,13 @@ import numpy as np
 
 from bicast_sim.control.autonomy import phantom_costmap
 from bicast_sim.control.costmap import Costmap
-from bicast_sim.env.tasks import load_phantom
+from bicast_sim.phantom import Phantom
+from bicast_sim.resources import data_path
 
 
 def test_one_costmap_per_lumen_and_size():
-    a, b = load_phantom(None), load_phantom(None)  # two loads of the same file
+    path = data_path("envs", "vascular_tree.toml")
+    a, b = Phantom.from_file(path), Phantom.from_file(path)  # two builds of the same file
     assert a is not b
     size = (200, 150)
     cached = phantom_costmap(a, size)
