@@ -25,7 +25,7 @@ PACKAGE = Path(bicast_sim.__file__).parent
 # teleop puts a person into the study's trials (its page and sessions), under the command line.
 LAYERS = (
     ("errors", "resources", "fileio", "smoothness"),
-    ("ray_cluster", "native"),
+    ("ray_cluster",),
     ("phantom",),
     ("physics",),
     ("render",),

@@ -7,8 +7,7 @@ every step. ``stepper.c``, the twin's control interval in compiled code
 (``bicast_sim.physics.stepper``), is built into the same library.
 
 The plugin is tied to one exact MuJoCo version, so it is built on first use against the headers and
-``libmujoco`` of the *installed* mujoco wheel, with the system C compiler, into a per-user cache
-(``bicast_sim.native``, which also builds the phantom's nearest-edge kernel)::
+``libmujoco`` of the *installed* mujoco wheel, with the system C compiler, into a per-user cache::
 
     $BICAST_CACHE_DIR, else $XDG_CACHE_HOME/bicast_sim, else ~/.cache/bicast_sim
         libbicast_magnets-mujoco<version>-<hash of source, flags and compiler>.so
@@ -41,7 +40,15 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import hashlib
 import logging
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
 import threading
 from collections.abc import Sequence
 from pathlib import Path
@@ -49,7 +56,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from bicast_sim import native
+from bicast_sim.errors import BicastError
+from bicast_sim.fileio import digest_matches, digest_path, private_dir, record_digest
 from bicast_sim.physics.magnetics import ROBOT_MAGNET, TIP_MAGNET, CylinderMagnet
 
 logger = logging.getLogger(__name__)
@@ -60,9 +68,16 @@ SOURCE_PATH = Path(__file__).with_name("magnet_plugin.c")
 # library: one build, one cache entry, one load.
 STEPPER_SOURCE_PATH = Path(__file__).with_name("stepper.c")
 # -fexceptions: mju_error (a C++ throw in the Python bindings) may unwind through init.
-# -ffp-contract=off (in native.CFLAGS): no fused multiply-adds, so the compiled stepper rounds as
-# its numpy reference.
-_CFLAGS = (*native.CFLAGS, "-fexceptions")
+# -ffp-contract=off: no fused multiply-adds, so the compiled stepper rounds as its numpy reference.
+_CFLAGS = (
+    "-O2",
+    "-fPIC",
+    "-shared",
+    "-fexceptions",
+    "-std=c99",
+    "-D_DEFAULT_SOURCE",
+    "-ffp-contract=off",
+)
 
 _lock = threading.Lock()
 _loaded_path: Path | None = None
@@ -70,11 +85,17 @@ _loaded_path: Path | None = None
 _failures: dict[Path, MagnetPluginUnavailable] = {}
 
 
-class MagnetPluginUnavailable(native.NativeUnavailable):
+class MagnetPluginUnavailable(BicastError, RuntimeError):
     """The magnet plugin could not be built or loaded (no compiler, compile error, load failure)."""
 
 
-cache_dir = native.cache_dir
+def cache_dir() -> Path:
+    """Build folder: $BICAST_CACHE_DIR, $XDG_CACHE_HOME/bicast_sim or ~/.cache/bicast_sim."""
+    if os.environ.get("BICAST_CACHE_DIR"):
+        return Path(os.environ["BICAST_CACHE_DIR"]).expanduser()
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    base = Path(xdg).expanduser() if xdg else Path.home() / ".cache"
+    return base / "bicast_sim"
 
 
 def _mujoco_paths() -> tuple[Path, Path]:
@@ -93,31 +114,91 @@ def _mujoco_paths() -> tuple[Path, Path]:
 
 
 def _find_compiler() -> list[str]:
-    return native.find_compiler(PLUGIN_NAME, MagnetPluginUnavailable)
+    """The C compiler: $CC, else Python's configured CC, else cc/gcc/clang on PATH."""
+    configured = [os.environ.get("CC"), sysconfig.get_config_var("CC")]
+    for entry in configured:
+        if entry:
+            argv = shlex.split(entry)
+            if argv and shutil.which(argv[0]):
+                return argv
+    for name in ("cc", "gcc", "clang"):
+        if shutil.which(name):
+            return [name]
+    raise MagnetPluginUnavailable(
+        f"cannot build {PLUGIN_NAME}: no C compiler found ($CC, sysconfig CC, cc, gcc, clang); "
+        "install one (e.g. apt-get install gcc) or set CC"
+    )
+
+
+@functools.cache
+def _compiler_identity(argv: tuple[str, ...]) -> str:
+    """The compiler's resolved path and the first line of its ``--version`` (part of the cache key:
+    another compiler, or an upgraded one, builds its own object)."""
+    path = shutil.which(argv[0]) or argv[0]
+    try:
+        result = subprocess.run(
+            [*argv, "--version"], capture_output=True, text=True, check=False, timeout=30
+        )
+        version = (result.stdout or result.stderr).strip().splitlines()[:1]
+    except (OSError, subprocess.TimeoutExpired):
+        version = []
+    return " ".join([os.path.realpath(path), *argv[1:], *version])
 
 
 def plugin_library_path() -> Path:
     """Where the build of the current source for the installed mujoco and the compiler found lives
     (may not exist yet)."""
-    return native.library_path(
-        f"bicast_magnets-mujoco{mujoco.__version__}",
-        (SOURCE_PATH, STEPPER_SOURCE_PATH),
-        _CFLAGS,
-        _find_compiler(),
-    )
+    digest = hashlib.sha256(SOURCE_PATH.read_bytes())
+    digest.update(STEPPER_SOURCE_PATH.read_bytes())
+    digest.update(" ".join(_CFLAGS).encode())
+    digest.update(sys.platform.encode())
+    digest.update(_compiler_identity(tuple(_find_compiler())).encode())
+    suffix = ".dylib" if sys.platform == "darwin" else ".so"
+    name = f"libbicast_magnets-mujoco{mujoco.__version__}-{digest.hexdigest()[:16]}{suffix}"
+    return cache_dir() / name
 
 
 def _build(target: Path) -> None:
     include, library = _mujoco_paths()
-    native.compile_library(
-        target,
-        (SOURCE_PATH, STEPPER_SOURCE_PATH),
-        PLUGIN_NAME,
-        _find_compiler(),
-        flags=(*_CFLAGS, f"-I{include}"),
-        link=(str(library),),
-        error=MagnetPluginUnavailable,
-    )
+    compiler = _find_compiler()
+    # Compile to a private temporary name, then rename: concurrent builders never see half a file.
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    except OSError as exc:  # a read-only or vanished cache folder
+        raise MagnetPluginUnavailable(
+            f"cannot build {PLUGIN_NAME} in {target.parent}: {exc.strerror or exc}"
+        ) from None
+    os.close(fd)
+    tmp = Path(tmp_name)
+    argv = [
+        *compiler,
+        *_CFLAGS,
+        f"-I{include}",
+        str(SOURCE_PATH),
+        str(STEPPER_SOURCE_PATH),
+        "-o",
+        str(tmp),
+        str(library),
+        "-lm",
+    ]
+    if sys.platform == "darwin":
+        argv.insert(len(compiler), "-dynamiclib")
+    try:
+        logger.info("building %s: %s", PLUGIN_NAME, " ".join(argv))
+        result = subprocess.run(argv, capture_output=True, text=True, check=False)
+        if result.returncode != 0:
+            raise MagnetPluginUnavailable(
+                f"cannot build {PLUGIN_NAME}: `{' '.join(argv)}` failed "
+                f"(exit {result.returncode}):\n{result.stderr.strip()}"
+            )
+        os.chmod(tmp, 0o700)
+        os.replace(tmp, target)
+        record_digest(target, mode=0o600)  # last: an object without its record is never loaded
+    except OSError as exc:
+        raise MagnetPluginUnavailable(f"cannot build {PLUGIN_NAME}: {exc}") from exc
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def ensure_magnet_plugin() -> Path:
@@ -142,9 +223,24 @@ def ensure_magnet_plugin() -> Path:
 
 def _load() -> Path:
     """Build when needed, verify, load (``ensure_magnet_plugin`` holds the lock)."""
-    target = native.verified_build(
-        plugin_library_path, _build, PLUGIN_NAME, MagnetPluginUnavailable
-    )
+    folder = cache_dir()
+    try:
+        private_dir(folder)
+    except OSError as exc:
+        raise MagnetPluginUnavailable(
+            f"cannot use the plugin cache {folder}: {exc}; set BICAST_CACHE_DIR to a private folder"
+        ) from None
+    target = plugin_library_path()
+    if not digest_matches(target):
+        if target.exists() or digest_path(target).exists():
+            logger.warning(
+                "%s in %s does not match its recorded SHA-256: rebuilding it", target.name, folder
+            )
+        _build(target)
+        if not digest_matches(target):
+            raise MagnetPluginUnavailable(
+                f"cannot load {PLUGIN_NAME}: {target} changed while it was being built"
+            )
     try:
         # dlopen first through ctypes: a load failure then raises with the loader's own message.
         ctypes.CDLL(str(target))
