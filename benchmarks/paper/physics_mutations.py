@@ -220,11 +220,11 @@ MUTATIONS = (
         "robot magnet sites (where the wrench acts) 10 % closer to the centre than the magnets",
     ),
     Mutation(
-        "tip_chunk_jump",
-        P + "twin.py",
-        "MAX_TIP_JUMP_MM = 0.005",
-        "MAX_TIP_JUMP_MM = 0.05",
-        "tips moved in 50 µm jumps instead of 5 µm",
+        "tips_one_step_behind",
+        P + "stepper.c",
+        "place_tips(d, s, start, delta, (double)(j + 1));",
+        "place_tips(d, s, start, delta, (double)j);",
+        "tips placed where they are at the start of each step, not at its end (C loop)",
     ),
     Mutation(
         "planar_timestep",

@@ -1,5 +1,5 @@
 // One control interval of the twin in compiled code: bicast_advance moves the two tip magnets
-// (mocap bodies) along a straight line in chunks of one or two physics steps, switches the robot's friction between
+// (mocap bodies) along a straight line at every physics step, switches the robot's friction between
 // static and kinetic (Karnopp), and refines the steps where walls or fast motion need it, calling
 // mj_step once per (sub)step. It is exactly the loop of bicast_sim.physics.twin.Twin._advance_python
 // (the reference the tests hold it to, bit for bit): same operations, same order, no fused
@@ -61,21 +61,34 @@ static int substeps_needed(const mjData* d, const BicastStepper* s) {
   return d->sensordata[s->wall_counter] > 0 ? s->wall_substeps : 1;
 }
 
-// n physics steps in chunks of `chunk` steps (the last may be shorter): during a chunk of steps
-// [b, b + k) the tips sit at start + ((2b + k)/2 + 1/2)·delta, where they are at the end of its
-// middle step, and at start + n·delta after the last. Friction and refinement are decided once per
-// chunk. solref0 is scratch for ngeom numbers. Returns the number of mj_step calls made.
+// The tips where their straight path has them after `done` steps: start + done·delta.
+static void place_tips(mjData* d, const BicastStepper* s, const double* start, const double* delta,
+                       double done) {
+  for (int t = 0; t < 2; t++) {
+    for (int c = 0; c < 3; c++) {
+      d->mocap_pos[3 * s->mocap[t] + c] = start[3 * t + c] + done * delta[3 * t + c];
+    }
+  }
+}
+
+// Steps first … first + k − 1, each as `sub` mj_steps of the current timestep, the tips placed
+// before each step where they are at its end (after j + 1 steps); they stay there for its substeps.
+static void steps(mjModel* m, mjData* d, const BicastStepper* s, const double* start,
+                  const double* delta, int first, int k, int sub) {
+  for (int j = first; j < first + k; j++) {
+    place_tips(d, s, start, delta, (double)(j + 1));
+    for (int i = 0; i < sub; i++) mj_step(m, d);
+  }
+}
+
+// n physics steps: the tips move every (sub)step along their straight path and end at
+// start + n·delta. Friction and refinement are decided once per chunk of `chunk` steps (the last
+// may be shorter). solref0 is scratch for ngeom numbers. Returns the number of mj_step calls made.
 int bicast_advance(mjModel* m, mjData* d, const BicastStepper* s, const double* start,
                    const double* delta, int n, int chunk, double* solref0) {
   int calls = 0;
-  for (int b = 0; b < n; b += chunk) {
-    int k = n - b < chunk ? n - b : chunk;
-    double mid = (double)(b + (b + k)) * 0.5 + 0.5;
-    for (int t = 0; t < 2; t++) {
-      for (int c = 0; c < 3; c++) {
-        d->mocap_pos[3 * s->mocap[t] + c] = start[3 * t + c] + mid * delta[3 * t + c];
-      }
-    }
+  for (int first = 0; first < n; first += chunk) {
+    int k = n - first < chunk ? n - first : chunk;
     if (s->stick_slip) update_friction(m, d, s);
     int sub = substeps_needed(d, s);
     if (sub > 1) {
@@ -83,19 +96,15 @@ int bicast_advance(mjModel* m, mjData* d, const BicastStepper* s, const double* 
       for (int g = 0; g < m->ngeom; g++) solref0[g] = m->geom_solref[mjNREF * g];
       m->opt.timestep = dt / sub;
       for (int g = 0; g < m->ngeom; g++) m->geom_solref[mjNREF * g] = solref0[g] / sub;
-      for (int j = 0; j < k * sub; j++) mj_step(m, d);
+      steps(m, d, s, start, delta, first, k, sub);
       m->opt.timestep = dt;
       for (int g = 0; g < m->ngeom; g++) m->geom_solref[mjNREF * g] = solref0[g];
       calls += k * sub;
     } else {
-      for (int j = 0; j < k; j++) mj_step(m, d);
+      steps(m, d, s, start, delta, first, k, 1);
       calls += k;
     }
   }
-  for (int t = 0; t < 2; t++) {
-    for (int c = 0; c < 3; c++) {
-      d->mocap_pos[3 * s->mocap[t] + c] = start[3 * t + c] + (double)n * delta[3 * t + c];
-    }
-  }
+  place_tips(d, s, start, delta, (double)n);
   return calls;
 }

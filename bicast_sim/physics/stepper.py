@@ -2,8 +2,9 @@
 step.
 
 ``stepper.c`` (built into the magnet plugin's library by ``bicast_sim.physics.plugin``) runs the
-loop of ``Twin._advance_python`` — tips moved in chunks of one or two physics steps, Karnopp friction
-switched, steps refined near walls and in fast motion — calling ``mj_step`` directly on the model and data that the
+loop of ``Twin._advance_python`` — tips moved at every physics step (every substep), Karnopp
+friction switched and steps refined near walls and in fast motion, both decided once per chunk of
+one or two steps — calling ``mj_step`` directly on the model and data that the
 Python bindings own (their ``_address``). It rounds exactly as the Python loop does (the tests
 compare the two bit for bit), so which one ran never changes a result.
 
@@ -80,8 +81,8 @@ class CompiledStepper:
         self._scratch = np.zeros(model.ngeom)
 
     def advance(self, start: np.ndarray, delta: np.ndarray, n_steps: int, chunk: int) -> int:
-        """``n_steps`` physics steps in chunks of ``chunk``, the tips (``start``, ``delta``: (2, 3) mm)
-        as in ``Twin.advance``; returns the number of ``mj_step`` calls (more than ``n_steps`` where
+        """``n_steps`` physics steps, decided in chunks of ``chunk``, the tips (``start``, ``delta``:
+        (2, 3) mm) as in ``Twin.advance``; returns the number of ``mj_step`` calls (more than ``n_steps`` where
         steps were refined)."""
         self._start[:] = start.reshape(6)
         self._delta[:] = delta.reshape(6)

@@ -38,7 +38,8 @@ from bicast_sim.physics.stepper import CompiledStepper, StepperConfig
 log = logging.getLogger(__name__)
 
 MAGNETICS_MODES = ("auto", "plugin", "python")
-# Largest jump of a tip between two mocap updates (mm).
+# Tips moving more than half this per physics step (mm) get their friction and refinement decided
+# every step instead of every CHECK_EVERY_STEPS steps.
 MAX_TIP_JUMP_MM = 0.005
 # The robot's speed and contacts are re-checked at least this often (steps).
 CHECK_EVERY_STEPS = 2
@@ -340,14 +341,17 @@ class Twin:
     def advance(self, tips_from_mm: np.ndarray, tips_to_mm: np.ndarray, n_steps: int) -> None:
         """Integrate ``n_steps`` physics steps while the tips move linearly between two positions.
 
-        The tips move in chunks of steps, each chunk at its mid-point position, small enough that no
-        tip jumps more than MAX_TIP_JUMP_MM (the tip is then within 2.5 µm of its straight path; a
-        2.5 µm offset changes the lateral trap force by ~15 µN against the 10 mN hold-on force).
+        The tips move every physics step: before each step they are put where their straight path
+        has them at its end (and stay there for its substeps where it is refined), so a tip moving
+        at v jumps v·dt (5 µm a 1 ms step at 5 mm/s) and never sits still for several steps.
 
         Adaptive refinement (``TwinConfig.refinement``): while the robot touches a side wall, or
         while any point of it moves fast (a snap, up to ~0.5 m/s), each step is split into substeps
         with the contacts' time constant shortened alike, so walls stay stiff; free motion along the
-        lid keeps the long base step. Friction and refinement are decided once per chunk.
+        lid keeps the long base step. Friction and refinement are decided once per chunk of
+        CHECK_EVERY_STEPS steps, every step while the tips move more than MAX_TIP_JUMP_MM / 2 a step
+        (deciding every step on slow, free routes falls into a self-sustaining 8-fold refinement
+        from the robot's µm chatter against the lid: docs/limits.md).
 
         With the compiled plugin the whole interval is one call into ``stepper.c``
         (``bicast_sim.physics.stepper``): no Python per physics step. ``_advance_python`` is the same
@@ -372,21 +376,16 @@ class Twin:
         self, start: np.ndarray, delta: np.ndarray, n_steps: int, chunk: int
     ) -> None:
         """The reference loop of ``advance`` (``stepper.c`` does exactly this)."""
-        d, mocap = self.data, self.tip_mocap
-        # Mid-points of every chunk, computed at once.
-        bounds = list(range(0, n_steps, chunk)) + [n_steps]
-        mids = start + (np.add(bounds[:-1], bounds[1:]) * 0.5 + 0.5)[:, None, None] * delta
-        for i in range(len(bounds) - 1):
-            k = bounds[i + 1] - bounds[i]
-            d.mocap_pos[mocap] = mids[i]
+        for first in range(0, n_steps, chunk):
+            k = min(chunk, n_steps - first)
             if self._stick_slip:
                 self._update_friction()
             substeps = self._substeps_needed()
             if substeps > 1:
-                self._refined_steps(k, substeps)
+                self._refined_steps(start, delta, first, k, substeps)
             else:
-                self._steps(k)
-        d.mocap_pos[mocap] = start + n_steps * delta
+                self._steps(start, delta, first, k)
+        self.data.mocap_pos[self.tip_mocap] = start + n_steps * delta
 
     def _substeps_needed(self) -> int:
         """1, or how many substeps the next step needs (see ``advance``), from plain float reads."""
@@ -413,24 +412,35 @@ class Twin:
             self._mu_kinetic if slides else self._mu_static
         )
 
-    def _steps(self, k: int) -> None:
-        m, d = self.model, self.data
-        if self.magnetics_mode == "python":
-            for _ in range(k):
-                mujoco.mj_step1(m, d)
-                self._apply_python_wrench()
-                mujoco.mj_step2(m, d)
-        else:
-            mujoco.mj_step(m, d, k)
+    def _steps(
+        self, start: np.ndarray, delta: np.ndarray, first: int, k: int, substeps: int = 1
+    ) -> None:
+        """Steps ``first`` … ``first + k − 1`` of the interval, each as ``substeps`` MuJoCo steps of
+        the model's current timestep; before each step the tips go to where their straight path
+        (``start`` + steps done × ``delta``, mm) has them at its end, and stay there for its
+        substeps."""
+        m, d, mocap = self.model, self.data, self.tip_mocap
+        for j in range(first, first + k):
+            d.mocap_pos[mocap] = start + (j + 1) * delta
+            for _ in range(substeps):
+                if self.magnetics_mode == "python":
+                    mujoco.mj_step1(m, d)
+                    self._apply_python_wrench()
+                    mujoco.mj_step2(m, d)
+                else:
+                    mujoco.mj_step(m, d)
 
-    def _refined_steps(self, k: int, substeps: int) -> None:
-        """``k`` timesteps as ``substeps`` substeps each, the contacts' time constant scaled alike."""
+    def _refined_steps(
+        self, start: np.ndarray, delta: np.ndarray, first: int, k: int, substeps: int
+    ) -> None:
+        """``_steps`` with each timestep split into ``substeps`` substeps, the contacts' time
+        constant scaled alike."""
         m = self.model
         dt, solref = m.opt.timestep, m.geom_solref[:, 0].copy()
         m.opt.timestep = dt / substeps
         m.geom_solref[:, 0] = solref / substeps
         try:
-            self._steps(k * substeps)
+            self._steps(start, delta, first, k, substeps)
         finally:
             m.opt.timestep = dt
             m.geom_solref[:, 0] = solref

@@ -98,17 +98,18 @@ def test_refined_steps_shorten_step_and_contact_time_constant_alike(twin):
     seen = []
     original = twin._steps
 
-    def spy(k):
-        seen.append((k, twin.model.opt.timestep, twin.model.geom_solref[:, 0].copy()))
-        original(k)
+    def spy(start, delta, first, k, substeps=1):
+        seen.append((k, substeps, twin.model.opt.timestep, twin.model.geom_solref[:, 0].copy()))
+        original(start, delta, first, k, substeps)
 
     twin._steps = spy
     solref = twin.model.geom_solref[:, 0].copy()
     np.testing.assert_allclose(solref[twin.lid_geom], 2 * BASE_DT_S)  # ContactConfig: 2 steps
     t0 = twin.time_s
-    twin._refined_steps(3, FAST_SUBSTEPS)
-    ((k, dt, during),) = seen
-    assert k == 3 * FAST_SUBSTEPS and dt == pytest.approx(BASE_DT_S / FAST_SUBSTEPS)
+    tips = twin.tips_mm()
+    twin._refined_steps(tips, np.zeros_like(tips), 0, 3, FAST_SUBSTEPS)
+    ((k, substeps, dt, during),) = seen
+    assert (k, substeps) == (3, FAST_SUBSTEPS) and dt == pytest.approx(BASE_DT_S / FAST_SUBSTEPS)
     np.testing.assert_allclose(during, solref / FAST_SUBSTEPS)
     assert twin.model.opt.timestep == BASE_DT_S
     np.testing.assert_array_equal(twin.model.geom_solref[:, 0], solref)
@@ -122,7 +123,7 @@ def test_snap_is_integrated_with_fine_substeps(straight_phantom):
     twin.data.qpos[twin.qpos_adr["z"]] = -0.05
     seen = []
     original = twin._steps
-    twin._steps = lambda k: (seen.append(twin.model.opt.timestep), original(k))
+    twin._steps = lambda *args: (seen.append(twin.model.opt.timestep), original(*args))
     twin.hold(0.004)
     assert seen[0] == pytest.approx(BASE_DT_S / FAST_SUBSTEPS)
 
@@ -143,38 +144,65 @@ def test_control_period_is_33_steps_of_1ms(twin):
     assert default == pytest.approx(1.0 / 30.0)
 
 
-@pytest.mark.parametrize("speed_mm_s, steps_per_update", [(5.0, 1), (1.0, 2)])
-def test_tips_move_in_small_jumps_and_the_rules_are_rechecked_often(
-    python_loop_twin, speed_mm_s, steps_per_update
+@pytest.mark.parametrize("speed_mm_s, steps_per_decision", [(5.0, 1), (1.0, 2)])
+def test_tips_move_every_step_and_the_rules_are_rechecked_often(
+    python_loop_twin, speed_mm_s, steps_per_decision
 ):
-    """Twin.advance moves the tips in chunks: no tip jumps more than 5 µm between two mocap updates
-    (5 mm/s: every 1 ms step), and the refinement is re-decided at least every 2 steps (slow tips:
-    2-step chunks); each chunk holds the tips on their straight path, where they are at the end of
-    the chunk's middle step, and the command ends exactly at its end point."""
+    """Twin.advance moves the tips before every physics step to where their straight path has them
+    at its end (no tip sits still for part of the interval), re-decides friction and refinement at
+    least every 2 steps (every step for tips faster than 2.5 µm a step: 5 mm/s), and ends the
+    command exactly at its end point."""
     twin = python_loop_twin
     twin.hold(0.2)  # settled on the lid: no refinement
-    calls = []
-    original = twin._steps
+    placed, decisions = [], []
+    original_step, original_rule = mujoco.mj_step, twin._substeps_needed
 
-    def spy(k):
-        calls.append((k, twin.data.mocap_pos[twin.tip_mocap].copy()))
-        original(k)
+    def step(m, d, *rest):
+        placed.append(d.mocap_pos[twin.tip_mocap].copy())
+        original_step(m, d, *rest)
 
-    twin._steps = spy
+    twin._substeps_needed = lambda: (decisions.append(len(placed)), original_rule())[1]
     start = twin.tips_mm()
     v = np.zeros((2, 4))
     v[:, 0] = speed_mm_s
-    twin.step(v, 0.02)  # 20 steps
-    assert [k for k, _ in calls] == [steps_per_update] * (20 // steps_per_update)
-    positions = np.array([p for _, p in calls])
-    jumps = np.abs(np.diff(positions, axis=0)).max()
-    assert jumps <= 0.005 + 1e-12
-    done = np.cumsum([k for k, _ in calls]) - 0.5 * (steps_per_update - 1)
-    expected_x = start[None, :, 0] + speed_mm_s * BASE_DT_S * done[:, None]
-    np.testing.assert_allclose(positions[:, :, 0], expected_x, atol=1e-12)
+    mujoco.mj_step = step
+    try:
+        twin.step(v, 0.02)  # 20 steps
+    finally:
+        mujoco.mj_step = original_step
+    assert len(placed) == 20
+    assert decisions == list(range(0, 20, steps_per_decision))
+    expected_x = start[None, :, 0] + speed_mm_s * BASE_DT_S * np.arange(1, 21)[:, None]
+    np.testing.assert_allclose(np.array(placed)[:, :, 0], expected_x, atol=1e-12)
     np.testing.assert_allclose(
         twin.data.mocap_pos[twin.tip_mocap][:, 0], start[:, 0] + 0.02 * v[:, 0]
     )
+
+
+def test_tips_hold_through_the_substeps_of_a_refined_step(python_loop_twin):
+    """Refined at a wall, each 1 ms step's substeps see the tips where they are at the step's end;
+    they advance from step to step."""
+    twin = python_loop_twin
+    twin.reset([0.0, 1.16, 0.0])  # 0.01 mm into the wall
+    placed, original_step = [], mujoco.mj_step
+    mujoco.mj_step = lambda m, d, *rest: (
+        placed.append((m.opt.timestep, d.mocap_pos[twin.tip_mocap, 0].copy())),
+        original_step(m, d, *rest),
+    )
+    start = twin.tips_mm()
+    v = np.zeros((2, 4))
+    v[:, 0] = 1.0  # mm/s
+    try:
+        twin.step(v, 0.002)  # 2 steps
+    finally:
+        mujoco.mj_step = original_step
+    dts = np.array([dt for dt, _ in placed])
+    assert len(dts) > 2 and dts.max() < BASE_DT_S  # refined: more calls than steps
+    assert dts.sum() == pytest.approx(2 * BASE_DT_S, abs=1e-15)
+    step_of_call = np.floor(np.cumsum(dts) / BASE_DT_S - 1e-9).astype(int)  # 0 or 1
+    expected = start[None, :, 0] + 1.0 * BASE_DT_S * (step_of_call + 1)[:, None]
+    np.testing.assert_allclose(np.array([x for _, x in placed]), expected, atol=1e-12)
+    assert set(step_of_call) == {0, 1}
 
 
 @pytest.mark.parametrize("kinetic_friction", [None, 0.2])
@@ -193,7 +221,7 @@ def test_compiled_loop_equals_the_python_loop(tree_phantom, straight_phantom, ki
         assert compiled.compiled_stepping and not python.compiled_stepping
         refined = []
         original = python._refined_steps
-        python._refined_steps = lambda k, n: (refined.append(n), original(k, n))
+        python._refined_steps = lambda *args: (refined.append(args[-1]), original(*args))
         return compiled, python, refined
 
     def same(compiled, python):
@@ -335,3 +363,34 @@ def test_skipping_static_poses_changes_nothing(tree_phantom, straight_phantom):
             twin.step(v, 1.0 / 30.0)
         same(skipping, plain)
         assert skipping.wall_clearance_mm() < 1e-3  # held against the wall
+
+
+def test_a_steadily_dragged_robot_moves_without_step_ripple(straight_phantom):
+    """Tips dragged at 1 mm/s along a straight channel: once sliding steadily, the robot's velocity
+    sampled after every physics step stays at the tips' speed (relative SD < 1 %). With the tips
+    moved in 2-step chunks (before round 2's last session) it rippled with a relative SD of 15 %
+    (±20 %) at 500 Hz."""
+    twin = Twin(straight_phantom, compiled_stepping=False)
+    twin.reset([-2.0, 0.0, 0.0])
+    twin.hold(0.2)
+    v = np.zeros((2, 4))
+    v[:, 0] = 1.0  # mm/s
+    for _ in range(30):  # reach steady sliding
+        twin.step(v, 1.0 / 30.0)
+    speeds, original_step = [], mujoco.mj_step
+
+    def step(m, d, *rest):
+        for _ in range(rest[0] if rest else 1):
+            original_step(m, d)
+            speeds.append(d.qvel[twin._dof_first])
+
+    mujoco.mj_step = step
+    try:
+        for _ in range(15):
+            twin.step(v, 1.0 / 30.0)
+    finally:
+        mujoco.mj_step = original_step
+    speeds = np.array(speeds)
+    assert len(speeds) == 15 * 33
+    assert speeds.mean() == pytest.approx(1.0, rel=0.01)
+    assert speeds.std() / speeds.mean() < 0.01
