@@ -205,13 +205,27 @@ def test_tips_hold_through_the_substeps_of_a_refined_step(python_loop_twin):
     assert set(step_of_call) == {0, 1}
 
 
+def _replay_route_c(first, second, same, max_time_s):
+    """Step both twins along the route follower's tip path on route C (recorded on ``first``, then
+    both reset to the start), calling ``same(first, second)`` after every 30 Hz control step."""
+    from bicast_sim.physics.manoeuvres import move_tips_to
+
+    first.reset(first.start_pose("C"))
+    tips = np.asarray(follow_route(first, "C", max_time_s=max_time_s).tips_mm)
+    for twin in (first, second):
+        twin.reset(twin.start_pose("C"))
+    for target in tips[1:]:
+        for twin in (first, second):
+            move_tips_to(twin, target, 1.0 / 30.0)
+        same(first, second)
+
+
 @pytest.mark.parametrize("kinetic_friction", [None, 0.2])
 def test_compiled_loop_equals_the_python_loop(tree_phantom, straight_phantom, kinetic_friction):
     """stepper.c is the Python loop of Twin.advance in C: along route C, against a side wall (2-fold
     refinement) and through a snap (off the lid: 8-fold), with and without the stick/slip friction
     switch, both loops leave the same state bit for bit after every control step."""
     from bicast_sim.physics.config import ContactConfig, TwinConfig
-    from bicast_sim.physics.manoeuvres import move_tips_to
 
     config = TwinConfig(contact=ContactConfig(friction=0.26, kinetic_friction=kinetic_friction))
 
@@ -232,14 +246,7 @@ def test_compiled_loop_equals_the_python_loop(tree_phantom, straight_phantom, ki
         assert compiled.model.opt.timestep == python.model.opt.timestep == BASE_DT_S
 
     compiled, python, refined = pair(tree_phantom)
-    compiled.reset(compiled.start_pose("C"))
-    tips = np.asarray(follow_route(compiled, "C", max_time_s=3.0).tips_mm)
-    for twin in (compiled, python):
-        twin.reset(twin.start_pose("C"))
-    for target in tips[1:]:
-        for twin in (compiled, python):
-            move_tips_to(twin, target, 1.0 / 30.0)
-        same(compiled, python)
+    _replay_route_c(compiled, python, same, max_time_s=3.0)
 
     compiled, python, refined = pair(straight_phantom)
     v = np.zeros((2, 4))
@@ -336,21 +343,13 @@ def test_static_geom_poses_are_computed_once(straight_phantom):
 def test_skipping_static_poses_changes_nothing(tree_phantom, straight_phantom):
     """Along route C and pushed against a side wall, the twin with the static-pose skip and the same
     twin with MuJoCo's sleep flag off leave the same state bit for bit after every control step."""
-    from bicast_sim.physics.manoeuvres import move_tips_to
 
     def same(a, b):
         for name in ("qpos", "qvel", "qacc", "mocap_pos", "time", "geom_xpos"):
             np.testing.assert_array_equal(getattr(a.data, name), getattr(b.data, name))
 
     skipping, plain = Twin(tree_phantom), _without_sleep(Twin(tree_phantom))
-    skipping.reset(skipping.start_pose("C"))
-    tips = np.asarray(follow_route(skipping, "C", max_time_s=4.0).tips_mm)
-    for twin in (skipping, plain):
-        twin.reset(twin.start_pose("C"))
-    for target in tips[1:]:
-        for twin in (skipping, plain):
-            move_tips_to(twin, target, 1.0 / 30.0)
-        same(skipping, plain)
+    _replay_route_c(skipping, plain, same, max_time_s=4.0)
     assert skipping.data.time > 3.5
 
     skipping, plain = Twin(straight_phantom), _without_sleep(Twin(straight_phantom))
