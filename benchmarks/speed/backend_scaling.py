@@ -7,7 +7,10 @@ Runs the same study (manual, fixed, discrete and oracle, tasks A-C, ``--particip
 participants) from scratch with ``--workers`` N on the local runner and on a Ray instance of N CPUs
 started here (``benchmark --backend ray`` without ``--address``; a cluster behaves the same per CPU),
 checks that every run's trials.csv is byte-identical to the first, and reports wall time, trials per
-second and trials per second per worker. Writes benchmarks/results/backend_scaling.json and a plot
+second and trials per second per worker. The Ray instance is started before the timed study and its
+start-up reported apart (``ray_start_s``): on a cluster the head and its nodes are up already; the
+Ray workers' own start (processes, imports) stays inside the study's time, as the local runner's
+spawned workers' does. Writes benchmarks/results/backend_scaling.json and a plot
 of throughput against workers (backend_scaling.png).
 """
 
@@ -49,8 +52,24 @@ def main() -> None:
                 out = Path(tmp) / f"{backend}_{workers}"
                 load = os.getloadavg()[0]
                 start = time.perf_counter()
-                run_study(config, out, workers=workers, backend=backend)
-                wall = time.perf_counter() - start
+                startup = 0.0
+                if backend == "ray":
+                    # The Ray instance started first and timed apart: on a cluster it is up already.
+                    import ray
+
+                    ray.init(
+                        address="local",
+                        num_cpus=workers,
+                        include_dashboard=False,
+                        log_to_driver=False,
+                    )
+                    startup = time.perf_counter() - start
+                try:
+                    run_study(config, out, workers=workers, backend=backend)
+                finally:
+                    if backend == "ray":
+                        ray.shutdown()
+                wall = time.perf_counter() - start - startup
                 csv = (out / "trials.csv").read_bytes()
                 reference = csv if reference is None else reference
                 run = {
@@ -58,6 +77,7 @@ def main() -> None:
                     "workers": workers,
                     "trials": n_trials,
                     "wall_s": wall,
+                    "ray_start_s": startup,
                     "trials_per_s": n_trials / wall,
                     "trials_per_s_per_worker": n_trials / wall / workers,
                     "trials_csv_identical": csv == reference,
@@ -65,7 +85,8 @@ def main() -> None:
                 }
                 runs.append(run)
                 print(
-                    f"{backend:5s} workers {workers}: {wall:6.1f} s, {run['trials_per_s']:.3f} "
+                    f"{backend:5s} workers {workers}: {wall:6.1f} s (+{startup:.1f} s to start Ray), "
+                    f"{run['trials_per_s']:.3f} "
                     f"trials/s, {run['trials_per_s_per_worker']:.3f} per worker, "
                     f"trials.csv {'identical' if run['trials_csv_identical'] else 'DIFFERENT'}"
                 )
