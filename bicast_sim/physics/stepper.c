@@ -81,8 +81,8 @@ static void steps(mjModel* m, mjData* d, const BicastStepper* s, const double* s
   }
 }
 
-// n physics steps: the tips move every (sub)step along their straight path and end at
-// start + n·delta. Friction and refinement are decided once per chunk of `chunk` steps (the last
+// n physics steps: the tips move every step along their straight path (held through a refined
+// step's substeps) and end at start + n·delta. Friction and refinement are decided once per chunk of `chunk` steps (the last
 // may be shorter). solref0 is scratch for ngeom numbers. Returns the number of mj_step calls made.
 int bicast_advance(mjModel* m, mjData* d, const BicastStepper* s, const double* start,
                    const double* delta, int n, int chunk, double* solref0) {

@@ -2,7 +2,7 @@
 step.
 
 ``stepper.c`` (built into the magnet plugin's library by ``bicast_sim.physics.plugin``) runs the
-loop of ``Twin._advance_python`` — tips moved at every physics step (every substep), Karnopp
+loop of ``Twin._advance_python`` — tips moved at every physics step (held through its substeps), Karnopp
 friction switched and steps refined near walls and in fast motion, both decided once per chunk of
 one or two steps — calling ``mj_step`` directly on the model and data that the
 Python bindings own (their ``_address``). It rounds exactly as the Python loop does (the tests
