@@ -60,3 +60,35 @@ def test_the_oracle_reads_the_occlusion(operator_params):
     iou = result.log["iou"]
     assert np.all((iou >= 0.0) & (iou <= 1.0))
     assert result.log["alpha"].std() > 0.01  # context-dependent authority
+
+
+def test_a_policy_gets_its_frames_at_the_size_it_asks_for(operator_params):
+    """A frame-reading policy with ``frame_size_px`` gets windows of that size, rendered from the
+    trial's twin (the scene changes as the robot moves); one without it, the env's 224-px camera."""
+
+    class Recorder:
+        uses_frames, uses_occlusion, window = True, False, 2
+
+        def __init__(self, size):
+            self.frame_size_px, self.seen = size, []
+
+        def reset(self):
+            self.seen.clear()
+
+        def act(self, context):
+            self.seen.append(context.frames.copy())
+            return np.array([0.5, 0.5])
+
+    params = operator_params
+    for size in (48, None):
+        env = NavigateEnv(task="A", antialiasing=False)
+        op = SyntheticOperator(
+            params, env.task.route, env.twin.config, env.control_dt_s, trial_index=0, seed=1
+        )
+        cal = FsrCalibration((params.grip_baseline_N,) * 2, (params.override_grip_N,) * 2)
+        policy = Recorder(size)
+        run_trial(env, op, policy, cal, seed=1)
+        side = 224 if size is None else size
+        assert all(w.shape == (2, side, side, 3) and w.dtype == np.uint8 for w in policy.seen)
+        assert len(policy.seen) > 30
+        assert not np.array_equal(policy.seen[0][-1], policy.seen[-1][-1])  # the robot moved
