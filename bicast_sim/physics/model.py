@@ -162,14 +162,12 @@ def _skip_static_poses(spec: mujoco.MjSpec) -> None:
     at every step (a third of a bare step's time). With the sleep flag on, MuJoCo computes static
     bodies' poses once (at ``mj_makeData``/``mj_resetData``) and skips them while its sleep filter is
     active, which it is only while some tree sleeps (``nbody_awake < nbody``). So the model gets one
-    tree that is asleep from the start and never interacts: a massless-looking anchor on one slide
-    (no geom, no gravity along its axis, nothing attached), initialised asleep. The robot's tree is
+    tree that is asleep from the start and never interacts: an anchor body on one slide (1 g, no
+    geom, no gravity along its axis, nothing attached), initialised asleep. The robot's tree is
     never allowed to sleep (sleeping would freeze it at rest); the tips are mocap bodies, always
     awake. Results are bit for bit those without the flag (tests/physics/test_stepping.py).
     """
-    for body in spec.worldbody.bodies:
-        if body.name == "robot":
-            body.sleep = mujoco.mjtSleepPolicy.mjSLEEP_NEVER
+    spec.body("robot").sleep = mujoco.mjtSleepPolicy.mjSLEEP_NEVER
     spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
     anchor = spec.worldbody.add_body(
         name=STATIC_POSE_ANCHOR,

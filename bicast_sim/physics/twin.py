@@ -38,9 +38,9 @@ from bicast_sim.physics.stepper import CompiledStepper, StepperConfig
 log = logging.getLogger(__name__)
 
 MAGNETICS_MODES = ("auto", "plugin", "python")
-# Tips moving more than half this per physics step (mm) get their friction and refinement decided
-# every step instead of every CHECK_EVERY_STEPS steps.
-MAX_TIP_JUMP_MM = 0.005
+# Tips moving more than this per physics step (mm) get their friction and refinement decided every
+# step instead of every CHECK_EVERY_STEPS steps (5 µm per 2-step chunk).
+FAST_TIP_STEP_MM = 0.0025
 # The robot's speed and contacts are re-checked at least this often (steps).
 CHECK_EVERY_STEPS = 2
 # The robot counts as off the lid when its top is this far below the lid's underside (mm).
@@ -349,7 +349,7 @@ class Twin:
         while any point of it moves fast (a snap, up to ~0.5 m/s), each step is split into substeps
         with the contacts' time constant shortened alike, so walls stay stiff; free motion along the
         lid keeps the long base step. Friction and refinement are decided once per chunk of
-        CHECK_EVERY_STEPS steps, every step while the tips move more than MAX_TIP_JUMP_MM / 2 a step
+        CHECK_EVERY_STEPS steps, every step while the tips move more than FAST_TIP_STEP_MM a step
         (deciding every step on slow, free routes falls into a self-sustaining 8-fold refinement
         from the robot's µm chatter against the lid: docs/limits.md).
 
@@ -364,7 +364,7 @@ class Twin:
         chunk = (
             CHECK_EVERY_STEPS
             if per_step == 0
-            else max(1, min(CHECK_EVERY_STEPS, int(MAX_TIP_JUMP_MM / per_step)))
+            else max(1, min(CHECK_EVERY_STEPS, int(2 * FAST_TIP_STEP_MM / per_step)))
         )
         if self._stepper is not None:
             self._stepper.advance(start, delta, n_steps, chunk)

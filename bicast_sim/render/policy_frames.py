@@ -28,17 +28,21 @@ def policy_frame(env) -> np.ndarray:
     return env.unwrapped.policy_camera.rgb()
 
 
-def frame_size_for(policy) -> int | None:
-    """The square frame size (px) a policy asks for (``frame_size_px``), or None for the env's own
-    policy camera; one clear error for anything but a positive integer."""
-    size = getattr(policy, "frame_size_px", None)
+def _frame_size(size, what: str) -> int | None:
+    """``size`` as a positive int, or None; one clear error (naming ``what``) for anything else."""
     if size is None:
         return None
     if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 1:
-        raise ValueError(
-            f"{type(policy).__name__}.frame_size_px must be a positive integer, got {size!r}"
-        )
+        raise ValueError(f"{what} must be a positive integer or None, got {size!r}")
     return int(size)
+
+
+def frame_size_for(policy) -> int | None:
+    """The square frame size (px) a policy asks for (``frame_size_px``), or None for the env's own
+    policy camera."""
+    return _frame_size(
+        getattr(policy, "frame_size_px", None), f"{type(policy).__name__}.frame_size_px"
+    )
 
 
 class FrameHistory:
@@ -51,12 +55,8 @@ class FrameHistory:
     def __init__(self, n: int, size_px: int | None = None):
         if not isinstance(n, (int, np.integer)) or n < 1:
             raise ValueError(f"frame window must be a positive integer, got {n!r}")
-        if size_px is not None and (
-            isinstance(size_px, bool) or not isinstance(size_px, (int, np.integer)) or size_px < 1
-        ):
-            raise ValueError(f"frame size must be a positive integer or None, got {size_px!r}")
         self.n = int(n)
-        self.size_px = None if size_px is None else int(size_px)
+        self.size_px = _frame_size(size_px, "frame size")
         self._frames: deque = deque(maxlen=self.n)
         self._camera = None  # (twin, Microscope) when size_px differs from the env's camera
 

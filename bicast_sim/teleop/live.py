@@ -203,6 +203,8 @@ class SwitchablePolicy:
         if pending is not None and pending != self.condition:
             self.current = self._get(pending)
             self.current.reset()
+            if self._window is not None:
+                self._window.close()  # its camera's GL context, if it rendered its own
             self.condition, self._window = pending, None
             self.history.append((float(context.time_s), pending))
             log.info("authority switched to %s at t = %.2f s", pending, context.time_s)
